@@ -1,0 +1,1 @@
+"""Benchmarks behind ``python -m pipeline bench``; each prints a JSON line last."""

@@ -1,0 +1,38 @@
+"""``python -m pipeline bench NAME``: benchmarks that print ratios measured in one run.
+
+Each benchmark is a module under ``pipeline.bench`` with ``add_arguments(parser)`` and
+``run(args) -> int``; its last printed line is one JSON object with its key numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+BENCHMARKS: dict[str, str] = {
+    "eval": "evaluation cost vs bare mj_step on the stand -> crouch problem",
+    "sampler": "samplers on synthetic and real landscapes; ask+tell cost",
+    "scaling": "pipeline evaluations/s with 1 and 2 Ray workers",
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="bench", metavar="NAME")
+    sub.required = True
+    for name, help_text in BENCHMARKS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        try:
+            mod = importlib.import_module(f"pipeline.bench.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"pipeline.bench.{name}":
+                raise
+            p.set_defaults(_bench_missing=True)
+            continue
+        mod.add_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    if getattr(args, "_bench_missing", False):
+        print(f"error: benchmark {args.bench!r} is not available in this build")
+        return 2
+    return importlib.import_module(f"pipeline.bench.{args.bench}").run(args)
