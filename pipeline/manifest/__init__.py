@@ -1,0 +1,58 @@
+"""Manifests: TOML files listing states, transitions, budgets and sweeps (DESIGN §9).
+
+``load_manifest(path, scale=1.0)`` reads and validates a manifest into a frozen ``Manifest``;
+every error is a ``ManifestError`` naming the file, the key path and what was expected. The
+format is documented in ``docs/manifest.md``. ``pipeline.jobs.expand`` turns a manifest into
+chains of runs. Nothing here writes files.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from pipeline.errors import ManifestError
+from pipeline.manifest.external import check_clip_times
+from pipeline.manifest.model import (
+    CHAINED_SAMPLERS, SAMPLERS, SINGLE, VARY_PARAMS, Manifest, RunSettings, ScheduleDef,
+    StateDef, TransitionDef,
+)
+from pipeline.manifest.parse import parse_manifest, read_toml
+from pipeline.manifest.resolved import dumps_toml, fingerprint, to_dict
+from pipeline.manifest.specs import step_specs
+
+__all__ = [
+    "CHAINED_SAMPLERS", "SAMPLERS", "SINGLE", "VARY_PARAMS", "Manifest", "RunSettings",
+    "ScheduleDef", "StateDef", "TransitionDef", "dumps_toml", "fingerprint", "load_manifest",
+    "to_dict",
+]
+
+
+def load_manifest(path: str | Path, *, scale: float = 1.0, check_clips: bool = True) -> Manifest:
+    """Read, validate and (``scale`` != 1) scale a manifest.
+
+    scale: multiplies budgets (samples), random samples and repeats, each rounded, >= 1.
+    check_clips: also load every clip to check the state times lie inside them (needs the
+    clip package; skipped silently when it is not installed).
+    """
+    path = Path(path)
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        raise ManifestError(f"--scale must be a number > 0, got {scale!r}", source=str(path))
+    manifest = parse_manifest(read_toml(path), path).scaled(float(scale))
+    for tr in manifest.transitions:
+        if tr.settings.random_samples > tr.settings.samples:  # only after an odd rounding
+            raise ManifestError("random_samples exceeds samples after --scale",
+                                field=f"transitions.{tr.name}", source=manifest.source)
+    _check_specs(manifest)
+    if check_clips:
+        check_clip_times(manifest)
+    return manifest
+
+
+def _check_specs(manifest: Manifest) -> None:
+    """Build every (transition, schedule value) spec once so bad values fail before any run."""
+    for tr in manifest.transitions:
+        step_specs(manifest, tr, None)
+    for sched in manifest.schedules:
+        for name in sched.transitions:
+            step_specs(manifest, manifest.transition(name), sched)

@@ -1,0 +1,141 @@
+"""The validated manifest: frozen dataclasses, no I/O (DESIGN §9, docs/manifest.md).
+
+``pipeline.manifest.load_manifest`` builds these from a TOML file; ``pipeline.jobs`` expands them
+into chains of runs. Every value here is already checked, defaults applied and paths resolved.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from pipeline.motion.spec import Environment, Sigmas
+
+SINGLE = "single"  # the pseudo-schedule of a transition no schedule covers (reserved name)
+SAMPLERS = ("sequential", "independent", "restart-best", "cma", "random")
+CHAINED_SAMPLERS = ("sequential", "restart-best", "cma")  # carry state from step to step
+SIGMA_PARAMS = tuple(f"sigma.{n}" for n in Sigmas.NAMES)
+VARY_PARAMS = SIGMA_PARAMS + ("heading", "root_offset.forward", "root_offset.left", "footsteps")
+DEFAULT_FOOTSTEP_M = 0.4
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Budget and goal settings of one transition (defaults, overridable per transition).
+
+    samples: evaluations per run; random_samples: uniform samples after each sampler reset;
+    batch_size: samples asked from the frozen tree and evaluated together (one worker task
+    evaluates the whole run; the batch is the ask/tell granularity); control_points: K;
+    velocity_window: dt_v (s); head_penalty / chest_penalty: m_h, m_c.
+    """
+
+    samples: int = 4000
+    random_samples: int = 250
+    batch_size: int = 32
+    control_points: int = 5
+    sigmas: Sigmas = field(default_factory=Sigmas)
+    velocity_window: float = 0.2
+    head_penalty: float = 1.0
+    chest_penalty: float = 1.0
+
+    def scaled(self, factor: float) -> "RunSettings":
+        """Budgets multiplied by ``factor``, each rounded and kept >= 1 (0 random stays 0)."""
+        return replace(self, samples=scale_count(self.samples, factor),
+                       random_samples=scale_count(self.random_samples, factor))
+
+
+@dataclass(frozen=True)
+class StateDef:
+    """A named clip state: ``clip`` is a built-in name or an absolute file path (``#Anim``
+    suffix for a glTF animation), ``at`` the time in the clip (s)."""
+
+    name: str
+    clip: str
+    at: float
+    bone_map: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True)
+class TransitionDef:
+    """One transition: ``source`` -> ``target`` state names, goal transform, settings.
+
+    root_offset: (forward, left) metres in the source's heading frame; heading: degrees.
+    allow_same: the manifest's reason for a transition from a state to itself ("" = not allowed).
+    """
+
+    name: str
+    source: str
+    target: str
+    root_offset: tuple[float, float]
+    heading: float
+    settings: RunSettings
+    allow_same: str = ""
+
+
+@dataclass(frozen=True)
+class ScheduleDef:
+    """A parameter sweep: one chain per (transition, sampler, repeat) over ``values``."""
+
+    name: str
+    vary: str
+    values: tuple[float, ...]
+    samplers: tuple[str, ...]
+    repeats: int
+    transitions: tuple[str, ...]
+
+    @property
+    def chained(self) -> bool:
+        return len(self.values) > 1
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A whole validated manifest.
+
+    source: the manifest file (absolute); base_dir: where its relative paths were resolved;
+    samplers / repeats: what unscheduled transitions run; sampler_options: extra
+    ``SamplerConfig`` fields (name, value) for every sampler; scale: the ``--scale`` applied.
+    """
+
+    name: str
+    source: str
+    base_dir: str
+    rig: str
+    seed: int
+    footstep: float
+    states: tuple[StateDef, ...]
+    transitions: tuple[TransitionDef, ...]
+    schedules: tuple[ScheduleDef, ...]
+    environment: Environment
+    samplers: tuple[str, ...] = ("sequential",)
+    repeats: int = 1
+    sampler_options: tuple[tuple[str, float], ...] = ()
+    description: str = ""
+    scale: float = 1.0
+
+    def state(self, name: str) -> StateDef:
+        return next(s for s in self.states if s.name == name)
+
+    def transition(self, name: str) -> TransitionDef:
+        return next(t for t in self.transitions if t.name == name)
+
+    def scaled(self, factor: float) -> "Manifest":
+        """Budgets, random samples and repeats times ``factor`` (rounded, >= 1)."""
+        if factor == 1.0:
+            return self
+        return replace(
+            self,
+            transitions=tuple(replace(t, settings=t.settings.scaled(factor))
+                              for t in self.transitions),
+            schedules=tuple(replace(s, repeats=scale_count(s.repeats, factor))
+                            for s in self.schedules),
+            repeats=scale_count(self.repeats, factor),
+            scale=self.scale * factor,
+        )
+
+
+def scale_count(count: int, factor: float) -> int:
+    """``round(count * factor)``, at least 1 (a count of 0 stays 0)."""
+    if count == 0:
+        return 0
+    return max(1, int(math.floor(count * factor + 0.5)))

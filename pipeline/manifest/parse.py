@@ -1,0 +1,269 @@
+"""TOML manifest -> validated ``Manifest`` (DESIGN §9; the format is documented in docs/manifest.md).
+
+Each ``_parse_*`` function validates one section through ``Table`` (which names the file and key
+path in every error) and returns frozen data. Nothing here writes files or starts anything.
+"""
+
+from __future__ import annotations
+
+import itertools
+import tomllib
+from pathlib import Path
+
+from pipeline.errors import ConfigError, ManifestError, suggest
+from pipeline.manifest.external import resolve_clip_ref, resolve_file, sampler_option_names
+from pipeline.manifest.model import (
+    DEFAULT_FOOTSTEP_M, SAMPLERS, SIGMA_PARAMS, SINGLE, VARY_PARAMS, Manifest, RunSettings,
+    ScheduleDef, StateDef, TransitionDef,
+)
+from pipeline.manifest.reader import NAME_RE, Table, check_number, describe
+from pipeline.motion.spec import Box, Environment, MeshProp, Sigmas
+
+TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "states",
+            "transitions", "environment", "schedules", "sampler", "pipeline")
+SETTINGS_KEYS = ("samples", "random_samples", "batch_size", "control_points", "sigma",
+                 "velocity_window", "head_penalty", "chest_penalty")
+DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats")
+GOAL_KEYS = ("root_offset", "footsteps", "heading")
+PAIR_KEYS = ("from", "to", "name", "allow_same") + GOAL_KEYS + SETTINGS_KEYS
+ALL_PAIRS_KEYS = ("pairs", "states") + GOAL_KEYS + SETTINGS_KEYS
+SCHEDULE_KEYS = ("name", "vary", "values", "samplers", "repeats", "transitions")
+
+
+def read_toml(path: Path) -> dict:
+    """Parse a TOML file; syntax errors become a ManifestError naming the file."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ManifestError("no such manifest file", source=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ManifestError(f"not valid TOML: {exc}", source=str(path)) from None
+    except OSError as exc:
+        raise ManifestError(f"cannot read: {exc.strerror}", source=str(path)) from None
+
+
+def parse_manifest(data: dict, source: Path) -> Manifest:
+    """Validate a parsed manifest ``data`` read from ``source`` (paths resolve beside it)."""
+    top = Table(data, "", str(source))
+    top.finish(TOP_KEYS)
+    base = source.resolve().parent
+    footstep = top.number("footstep", DEFAULT_FOOTSTEP_M, positive=True)
+    defaults = top.table("defaults", {})
+    defaults.finish(DEFAULTS_KEYS)
+    base_settings = _parse_settings(defaults, RunSettings())
+    states = _parse_states(top.table("states"), base)
+    transitions = _parse_transitions(top, states, base_settings, footstep)
+    schedules = _parse_schedules(top, transitions)
+    return Manifest(
+        name=top.name("name"),
+        source=str(source.resolve()),
+        base_dir=str(base),
+        rig=top.name("rig", "humanoid30"),
+        seed=top.integer("seed", 0, minimum=0),
+        footstep=footstep,
+        states=tuple(states.values()),
+        transitions=transitions,
+        schedules=schedules,
+        environment=_parse_environment(top.table("environment", {}), base),
+        samplers=_parse_samplers(defaults, "samplers", ("sequential",)),
+        repeats=defaults.integer("repeats", 1, minimum=1),
+        sampler_options=_parse_sampler_options(top.table("sampler", {})),
+        description=top.string("description", ""),
+    )
+
+
+def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
+    sigmas = base.sigmas
+    if t.has("sigma"):
+        st = t.table("sigma")
+        st.finish(Sigmas.NAMES)
+        values = {n: st.number(n, getattr(sigmas, n), positive=True, allow_inf=True)
+                  for n in Sigmas.NAMES}
+        sigmas = Sigmas(**values)
+    s = RunSettings(
+        samples=t.integer("samples", base.samples, minimum=1),
+        random_samples=t.integer("random_samples", base.random_samples, minimum=0),
+        batch_size=t.integer("batch_size", base.batch_size, minimum=1),
+        control_points=t.integer("control_points", base.control_points, minimum=1),
+        sigmas=sigmas,
+        velocity_window=t.number("velocity_window", base.velocity_window, positive=True),
+        head_penalty=t.number("head_penalty", base.head_penalty),
+        chest_penalty=t.number("chest_penalty", base.chest_penalty),
+    )
+    if s.random_samples > s.samples:
+        key = "random_samples" if t.has("random_samples") else "samples"
+        raise t.error(f"the budget (samples = {s.samples}) must be >= random_samples "
+                      f"({s.random_samples})", key)
+    return s
+
+
+def _parse_states(t: Table, base: Path) -> dict[str, StateDef]:
+    if not t.data:
+        raise t.error("expected at least one state ([states.NAME] with clip = ...)")
+    states = {}
+    for name in t.data:
+        st = t.table(name)
+        if not NAME_RE.match(name):
+            raise st.error("state names must start with a letter and use letters, digits, "
+                           "'_', '.', '-'")
+        st.finish(("clip", "at", "bone_map"))
+        clip = resolve_clip_ref(st, base)
+        bone_map = _parse_bone_map(st.table("bone_map", {}))
+        states[name] = StateDef(name, clip, st.number("at", 0.0), bone_map)
+    return states
+
+
+def _parse_bone_map(t: Table) -> tuple[tuple[str, str], ...]:
+    pairs = []
+    for key in t.data:
+        pairs.append((key, t.string(key, expected="a rig bone name")))
+    return tuple(sorted(pairs))
+
+
+def _parse_transitions(top: Table, states: dict[str, StateDef], base: RunSettings,
+                       footstep: float) -> tuple[TransitionDef, ...]:
+    tables = top.tables("transitions")
+    if not tables:
+        raise top.error("expected at least one [[transitions]] entry", "transitions")
+    out: dict[str, TransitionDef] = {}
+    for t in (t for t in tables if not t.has("pairs")):  # explicit pairs first ...
+        tr = _one_pair(t, states, base, footstep)
+        if tr.name in out:
+            raise t.error(f"transition {tr.name!r} is defined twice (give one a name = ...)")
+        out[tr.name] = tr
+    explicit = {(tr.source, tr.target) for tr in out.values()}
+    for t in (t for t in tables if t.has("pairs")):  # ... then "all" fills in the rest
+        for tr in _all_pairs(t, states, base, footstep):
+            if (tr.source, tr.target) not in explicit and tr.name not in out:
+                out[tr.name] = tr
+    return tuple(out.values())
+
+
+def _one_pair(t: Table, states: dict[str, StateDef], base: RunSettings,
+              footstep: float) -> TransitionDef:
+    t.finish(PAIR_KEYS)
+    src, dst = _state_ref(t, "from", states), _state_ref(t, "to", states)
+    allow = t.raw("allow_same", "")
+    if isinstance(allow, bool):
+        allow = "allowed" if allow else ""
+    elif not isinstance(allow, str):
+        raise t.error(f"expected true or a reason string, got {describe(allow)}", "allow_same")
+    if src == dst and not allow:
+        raise t.error(f"from and to are both {src!r}; a transition from a state to itself needs "
+                      "allow_same = \"<reason>\"", "to")
+    offset, heading = _goal(t, footstep)
+    return TransitionDef(t.name("name", f"{src}-{dst}"), src, dst, offset, heading,
+                         _parse_settings(t, base), allow)
+
+
+def _all_pairs(t: Table, states: dict[str, StateDef], base: RunSettings,
+               footstep: float) -> list[TransitionDef]:
+    t.finish(ALL_PAIRS_KEYS)
+    if t.raw("pairs") != "all":
+        raise t.error(f"expected \"all\", got {describe(t.raw('pairs'))}", "pairs")
+    names = t.strings("states", tuple(states)) if t.has("states") else tuple(states)
+    for n in names:
+        if n not in states:
+            raise t.error(f"unknown state {n!r}{suggest(n, list(states))}", "states")
+    if len(names) < 2:
+        raise t.error("pairs = \"all\" needs at least two states", "states")
+    offset, heading = _goal(t, footstep)
+    settings = _parse_settings(t, base)
+    return [TransitionDef(f"{a}-{b}", a, b, offset, heading, settings)
+            for a, b in itertools.permutations(names, 2)]
+
+
+def _state_ref(t: Table, key: str, states: dict[str, StateDef]) -> str:
+    name = t.string(key, expected="a state name")
+    if name not in states:
+        raise t.error(f"unknown state {name!r}{suggest(name, list(states))}; states: "
+                      f"{', '.join(states)}", key)
+    return name
+
+
+def _goal(t: Table, footstep: float) -> tuple[tuple[float, float], float]:
+    if t.has("root_offset") and t.has("footsteps"):
+        raise t.error("give root_offset or footsteps, not both", "footsteps")
+    if t.has("footsteps"):
+        offset = (t.number("footsteps") * footstep, 0.0)
+    else:
+        offset = t.numbers("root_offset", 2, (0.0, 0.0))
+    return offset, t.number("heading", 0.0)
+
+
+def _parse_samplers(t: Table, key: str, default: tuple[str, ...]) -> tuple[str, ...]:
+    names = t.strings(key, default)
+    for n in names:
+        if n not in SAMPLERS:
+            raise t.error(f"unknown sampler {n!r}{suggest(n, SAMPLERS)}; expected one of "
+                          f"{', '.join(SAMPLERS)}", key)
+    if len(set(names)) != len(names):
+        raise t.error(f"samplers listed twice in {list(names)}", key)
+    return names
+
+
+def _parse_schedules(top: Table, transitions: tuple[TransitionDef, ...]
+                     ) -> tuple[ScheduleDef, ...]:
+    out: dict[str, ScheduleDef] = {}
+    for t in top.tables("schedules"):
+        t.finish(SCHEDULE_KEYS)
+        name = t.name("name")
+        if name == SINGLE or name in out:
+            raise t.error(f"schedule name {name!r} is reserved or used twice", "name")
+        vary = t.string("vary", expected="a parameter name")
+        if vary not in VARY_PARAMS:
+            raise t.error(f"unknown parameter {vary!r}{suggest(vary, VARY_PARAMS)}; expected "
+                          f"one of {', '.join(VARY_PARAMS)}", "vary")
+        names = tuple(tr.name for tr in transitions)
+        chosen = t.strings("transitions", names, names=True)
+        for n in chosen:
+            if n not in names:
+                raise t.error(f"unknown transition {n!r}{suggest(n, list(names))}",
+                              "transitions")
+        out[name] = ScheduleDef(name, vary, _schedule_values(t, vary),
+                                _parse_samplers(t, "samplers", ("sequential",)),
+                                t.integer("repeats", 1, minimum=1), chosen)
+    return tuple(out.values())
+
+
+def _schedule_values(t: Table, vary: str) -> tuple[float, ...]:
+    raw = t.raw("values")
+    if not isinstance(raw, list) or not raw:
+        raise t.error(f"expected a non-empty array of numbers, got {describe(raw)}", "values")
+    is_sigma = vary in SIGMA_PARAMS
+    return tuple(check_number(v, t, "values", positive=is_sigma, allow_inf=is_sigma)
+                 for v in raw)
+
+
+def _parse_environment(t: Table, base: Path) -> Environment:
+    t.finish(("boxes", "meshes"))
+    boxes, meshes = [], []
+    for b in t.tables("boxes"):
+        b.finish(("pos", "size", "yaw"))
+        boxes.append(_wrap(b, lambda: Box(b.numbers("pos", 3), b.numbers("size", 3),
+                                          b.number("yaw", 0.0))))
+    for m in t.tables("meshes"):
+        m.finish(("path", "pos", "yaw", "scale"))
+        path = resolve_file(m, "path", base, what="mesh file")
+        meshes.append(MeshProp(path, m.numbers("pos", 3, (0.0, 0.0, 0.0)), m.number("yaw", 0.0),
+                               m.number("scale", 1.0, positive=True)))
+    return Environment(tuple(boxes), tuple(meshes))
+
+
+def _parse_sampler_options(t: Table) -> tuple[tuple[str, float], ...]:
+    valid = sampler_option_names()
+    if valid is not None:
+        t.finish(valid)
+    return tuple(sorted((k, t.number(k)) for k in t.data))
+
+
+def _wrap(t: Table, make):
+    """Re-raise a spec constructor's ConfigError with this table's file and key path."""
+    try:
+        return make()
+    except ManifestError:
+        raise
+    except ConfigError as exc:
+        field = (exc.field or "").split(".")[-1] or None
+        raise t.error(str(exc).split(": ", 1)[-1], field) from None
