@@ -26,12 +26,15 @@ def _check_finite(name: str, values) -> None:
 class Sigmas:
     """Goal sigmas (priorities) of eq. 8.6 and 8.14. ``math.inf`` switches a goal off.
 
-    P, R: metres; V: m/s; J: jerk units of ``goals.JERK_UNIT``; D: collision units.
+    P, R: metres; V: m/s; J: m/s^3 (``goals.JERK_UNIT``); D: collision units.
+    Defaults: with P = R = 0.2 m, standing still (cutting at the first frame) scores well below
+    the initial guess on stand -> crouch, so the landscape rewards actually reaching the goal;
+    0.3 m (the thesis's mid-range) let "do nothing" win there.
     """
 
-    P: float = 0.3
-    R: float = 0.3
-    V: float = 0.3
+    P: float = 0.2
+    R: float = 0.2
+    V: float = 0.4
     J: float = 100.0
     D: float = 1.0
 

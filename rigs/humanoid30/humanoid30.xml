@@ -104,35 +104,35 @@
     </body>
   </worldbody>
   <actuator>
-    <position name="Spine_bend" joint="Spine_bend" kp="600" kv="102" forcelimited="true" forcerange="-100 100"/>
-    <position name="Spine_side" joint="Spine_side" kp="600" kv="125.7" forcelimited="true" forcerange="-100 100"/>
-    <position name="Spine_twist" joint="Spine_twist" kp="300" kv="54.21" forcelimited="true" forcerange="-100 100"/>
-    <position name="Head_nod" joint="Head_nod" kp="60" kv="5.376" forcelimited="true" forcerange="-100 100"/>
-    <position name="Head_tilt" joint="Head_tilt" kp="60" kv="5.366" forcelimited="true" forcerange="-100 100"/>
-    <position name="Head_turn" joint="Head_turn" kp="40" kv="2.584" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperArm_updown" joint="LeftUpperArm_updown" kp="120" kv="15.75" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperArm_frontback" joint="LeftUpperArm_frontback" kp="120" kv="15.76" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperArm_twist" joint="LeftUpperArm_twist" kp="40" kv="1.92" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftLowerArm_flex" joint="LeftLowerArm_flex" kp="60" kv="4.798" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftHand_updown" joint="LeftHand_updown" kp="15" kv="1.194" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftHand_inout" joint="LeftHand_inout" kp="15" kv="1.2" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftHand_twist" joint="LeftHand_twist" kp="10" kv="0.902" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperArm_updown" joint="RightUpperArm_updown" kp="120" kv="15.75" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperArm_frontback" joint="RightUpperArm_frontback" kp="120" kv="15.76" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperArm_twist" joint="RightUpperArm_twist" kp="40" kv="1.92" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightLowerArm_flex" joint="RightLowerArm_flex" kp="60" kv="4.798" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightHand_updown" joint="RightHand_updown" kp="15" kv="1.194" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightHand_inout" joint="RightHand_inout" kp="15" kv="1.2" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightHand_twist" joint="RightHand_twist" kp="10" kv="0.902" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperLeg_flex" joint="LeftUpperLeg_flex" kp="500" kv="72.62" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperLeg_abduct" joint="LeftUpperLeg_abduct" kp="500" kv="72.48" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftUpperLeg_twist" joint="LeftUpperLeg_twist" kp="150" kv="5.573" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftLowerLeg_flex" joint="LeftLowerLeg_flex" kp="500" kv="29.71" forcelimited="true" forcerange="-100 100"/>
-    <position name="LeftFoot_flex" joint="LeftFoot_flex" kp="300" kv="6.257" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperLeg_flex" joint="RightUpperLeg_flex" kp="500" kv="72.62" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperLeg_abduct" joint="RightUpperLeg_abduct" kp="500" kv="72.48" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightUpperLeg_twist" joint="RightUpperLeg_twist" kp="150" kv="5.573" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightLowerLeg_flex" joint="RightLowerLeg_flex" kp="500" kv="29.71" forcelimited="true" forcerange="-100 100"/>
-    <position name="RightFoot_flex" joint="RightFoot_flex" kp="300" kv="6.257" forcelimited="true" forcerange="-100 100"/>
+    <position name="Spine_bend" joint="Spine_bend" kp="1500" kv="161.3" forcelimited="true" forcerange="-100 100"/>
+    <position name="Spine_side" joint="Spine_side" kp="1500" kv="198.8" forcelimited="true" forcerange="-100 100"/>
+    <position name="Spine_twist" joint="Spine_twist" kp="500" kv="69.99" forcelimited="true" forcerange="-100 100"/>
+    <position name="Head_nod" joint="Head_nod" kp="150" kv="8.501" forcelimited="true" forcerange="-100 100"/>
+    <position name="Head_tilt" joint="Head_tilt" kp="150" kv="8.485" forcelimited="true" forcerange="-100 100"/>
+    <position name="Head_turn" joint="Head_turn" kp="80" kv="3.654" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperArm_updown" joint="LeftUpperArm_updown" kp="200" kv="20.34" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperArm_frontback" joint="LeftUpperArm_frontback" kp="200" kv="20.34" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperArm_twist" joint="LeftUpperArm_twist" kp="60" kv="2.351" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftLowerArm_flex" joint="LeftLowerArm_flex" kp="100" kv="6.194" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftHand_updown" joint="LeftHand_updown" kp="20" kv="1.379" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftHand_inout" joint="LeftHand_inout" kp="20" kv="1.386" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftHand_twist" joint="LeftHand_twist" kp="15" kv="1.105" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperArm_updown" joint="RightUpperArm_updown" kp="200" kv="20.34" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperArm_frontback" joint="RightUpperArm_frontback" kp="200" kv="20.34" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperArm_twist" joint="RightUpperArm_twist" kp="60" kv="2.351" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightLowerArm_flex" joint="RightLowerArm_flex" kp="100" kv="6.194" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightHand_updown" joint="RightHand_updown" kp="20" kv="1.379" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightHand_inout" joint="RightHand_inout" kp="20" kv="1.386" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightHand_twist" joint="RightHand_twist" kp="15" kv="1.105" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperLeg_flex" joint="LeftUpperLeg_flex" kp="1500" kv="125.8" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperLeg_abduct" joint="LeftUpperLeg_abduct" kp="1500" kv="125.5" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftUpperLeg_twist" joint="LeftUpperLeg_twist" kp="300" kv="7.882" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftLowerLeg_flex" joint="LeftLowerLeg_flex" kp="1500" kv="51.45" forcelimited="true" forcerange="-100 100"/>
+    <position name="LeftFoot_flex" joint="LeftFoot_flex" kp="1200" kv="12.51" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperLeg_flex" joint="RightUpperLeg_flex" kp="1500" kv="125.8" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperLeg_abduct" joint="RightUpperLeg_abduct" kp="1500" kv="125.5" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightUpperLeg_twist" joint="RightUpperLeg_twist" kp="300" kv="7.882" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightLowerLeg_flex" joint="RightLowerLeg_flex" kp="1500" kv="51.45" forcelimited="true" forcerange="-100 100"/>
+    <position name="RightFoot_flex" joint="RightFoot_flex" kp="1200" kv="12.51" forcelimited="true" forcerange="-100 100"/>
   </actuator>
 </mujoco>

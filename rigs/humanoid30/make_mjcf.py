@@ -10,10 +10,11 @@ shank 0.246 H, upper arm 0.186 H, forearm 0.146 H, hand 0.108 H, foot length 0.1
 shoulder height 0.818 H, hip joint height 0.530 H, ankle height 0.039 H.
 Total mass 70 kg, height 1.75 m.
 
-PD gains: kp per joint (N m/rad, table KP below) is set by the load the joint carries: a leg or
-spine joint holds the body above it in stance (about 35 kg per leg at a 5-15 cm lever in a crouch,
-so a 0.1 rad error must already give the 20-70 N m gravity torque), an arm joint only its distal
-limb. kd = 2 * zeta * sqrt(kp * I_j) with zeta = 1, where I_j is the inertia of the joint's
+PD gains: kp per joint (N m/rad, table KP below) is set by the load the joint carries. A leg or
+spine joint holds the body above it in stance, and gravity acts on that body as a negative
+stiffness of m g h (about 70 kg * 9.81 m/s^2 * 1 m = 690 N m/rad at the ankles of a standing
+character): each servo must be stiffer than that or a held pose topples, so legs and spine get
+1200-1500 N m/rad per joint. An arm or neck joint carries only its distal limb. kd = 2 * zeta * sqrt(kp * I_j) with zeta = 1, where I_j is the inertia of the joint's
 distal subtree about the joint (computed from the model at rest by this script): critically
 damped in swing. The optimizer's time-varying torque limit (<= 100 N m) is what makes a servo
 soft or stiff.
@@ -30,9 +31,9 @@ H, M = 1.75, 70.0
 FRAC = {"Hips": 0.142, "Spine": 0.355, "Head": 0.081, "UpperArm": 0.028, "LowerArm": 0.016,
         "Hand": 0.006, "UpperLeg": 0.100, "LowerLeg": 0.0465, "Foot": 0.0145}
 ZETA = 1.0
-KP = {"Spine": (600, 600, 300), "Head": (60, 60, 40), "UpperArm": (120, 120, 40),
-      "LowerArm": (60,), "Hand": (15, 15, 10), "UpperLeg": (500, 500, 150), "LowerLeg": (500,),
-      "Foot": (300,)}
+KP = {"Spine": (1500, 1500, 500), "Head": (150, 150, 80), "UpperArm": (200, 200, 60),
+      "LowerArm": (100,), "Hand": (20, 20, 15), "UpperLeg": (1500, 1500, 300), "LowerLeg": (1500,),
+      "Foot": (1200,)}
 HERE = Path(__file__).resolve().parent
 
 # (joint suffix, axis, range deg) per body; L/R mirrored axes are given for the left side and

@@ -1,0 +1,71 @@
+"""Clips: the ``Clip`` type, built-in authored clips, file import, and states taken from clips.
+
+``load_clip(ref)`` resolves a clip reference as manifests write it:
+
+- a built-in name (``stand``, ``crouch``, ``walk``: ``manifests/clips/<name>.toml``);
+- an authored TOML clip file (``*.toml``);
+- a BVH file (``*.bvh``) or a glTF/GLB animation (``*.glb#Walking``), retargeted onto the rig.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pipeline.clips.clip import Clip
+from pipeline.clips.state import Kinematics, State, heading_of, state_at
+from pipeline.errors import ClipError
+from pipeline.paths import builtin_clips_dir
+
+__all__ = ["Clip", "Kinematics", "State", "builtin_clip_names", "heading_of", "load_clip",
+           "state_at"]
+
+_CACHE: dict[tuple, Clip] = {}
+
+
+def builtin_clip_names() -> list[str]:
+    return sorted(p.stem for p in builtin_clips_dir().glob("*.toml"))
+
+
+def load_clip(ref: str, *, rig: str = "humanoid30", base_dir: str | Path | None = None,
+              bone_map: dict[str, str] | None = None) -> Clip:
+    """Load (cached per process and file modification time) the clip ``ref`` names."""
+    path_part, _, anim = str(ref).partition("#")
+    suffix = Path(path_part).suffix.lower()
+    if not suffix:
+        path = builtin_clips_dir() / f"{path_part}.toml"
+        if not path.is_file():
+            names = ", ".join(builtin_clip_names())
+            raise ClipError(f"unknown built-in clip {ref!r}; built-in clips: {names} "
+                            "(or give a .toml, .bvh, .glb or .gltf file path)", field="clip")
+    else:
+        path = Path(path_part)
+        if not path.is_absolute() and base_dir is not None:
+            path = Path(base_dir) / path
+    if not path.is_file():
+        raise ClipError("clip file not found", source=str(path), field="clip")
+    key = (str(path.resolve()), anim, rig, tuple(sorted((bone_map or {}).items())),
+           path.stat().st_mtime_ns)
+    if key not in _CACHE:
+        _CACHE[key] = _load_uncached(path, suffix or ".toml", anim, rig, bone_map)
+    return _CACHE[key]
+
+
+def _load_uncached(path: Path, suffix: str, anim: str, rig: str, bone_map) -> Clip:
+    if suffix == ".toml":
+        from pipeline.clips.authored import load_authored_clip
+
+        clip = load_authored_clip(path)
+        if clip.rig != rig:
+            raise ClipError(f"clip is for rig {clip.rig!r}, not {rig!r}", source=str(path),
+                            field="rig")
+        return clip
+    if suffix == ".bvh":
+        from pipeline.clips.bvh import load_bvh_clip
+
+        return load_bvh_clip(path, rig=rig, bone_map=bone_map)
+    if suffix in (".glb", ".gltf"):
+        from pipeline.clips.gltf import load_gltf_clip
+
+        return load_gltf_clip(path, animation=anim or None, rig=rig, bone_map=bone_map)
+    raise ClipError(f"unknown clip file type {suffix!r}; expected .toml, .bvh, .glb or .gltf",
+                    source=str(path), field="clip")

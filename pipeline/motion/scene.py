@@ -1,0 +1,87 @@
+"""The simulated scene: the rig on a ground plane plus the manifest's obstacles (DESIGN §6).
+
+Obstacles are boxes (centre, half-sizes, yaw) and meshes loaded with trimesh; each connected
+component of a mesh becomes one convex MuJoCo mesh geom (MuJoCo collides meshes by their convex
+hull, so splitting into components is the decomposition that keeps, e.g., an L-shaped wall
+hollow). Every bone body gets a ``found`` contact sensor so the simulation knows, per step,
+which bodies touch the world (vital collisions, ground-contact checks) without a Python loop
+over contacts.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from pipeline.errors import ConfigError
+from pipeline.motion.spec import Environment, MeshProp
+from pipeline.rig import Rig, load_rig
+
+# 1/240 s: four physics steps per 60 Hz goal frame. Measured on stand -> crouch: stable with the
+# implicitly damped position servos, ground contacts and 100 N m limits, while 1/120 s let feet
+# jitter on contact; 1/480 s costs twice as much for no change the goals can see.
+TIMESTEP = 1.0 / 240.0
+WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
+
+
+@functools.lru_cache(maxsize=32)
+def build_model(rig_name: str, environment: Environment = Environment(),
+                timestep: float = TIMESTEP) -> mujoco.MjModel:
+    """Compile the scene for ``rig_name`` and ``environment`` (cached per process)."""
+    rig = load_rig(rig_name)
+    spec = rig.spec()
+    spec.option.timestep = timestep
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    world = spec.worldbody
+    for i, box in enumerate(environment.boxes):
+        world.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(box.size),
+                       pos=list(box.pos), quat=list(_yaw_quat(box.yaw)),
+                       contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
+                       rgba=[0.45, 0.42, 0.38, 1.0])
+    for i, prop in enumerate(environment.meshes):
+        _add_mesh(spec, world, i, prop)
+    for bone in rig.bones:
+        spec.add_sensor(name=f"touch_{bone.name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=bone.body,
+                        intprm=[1, 0, 1])  # dataspec=found, reduce none, num=1
+    return spec.compile()
+
+
+def _yaw_quat(yaw_deg: float) -> np.ndarray:
+    h = np.radians(yaw_deg) / 2
+    return np.array([np.cos(h), 0.0, 0.0, np.sin(h)])
+
+
+def _add_mesh(spec: mujoco.MjSpec, world, index: int, prop: MeshProp) -> None:
+    import trimesh
+
+    path = Path(prop.path)
+    if not path.is_file():
+        raise ConfigError("mesh file not found", field="environment.meshes.path", source=str(path))
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise ConfigError(f"cannot read mesh: {exc}", field="environment.meshes.path",
+                          source=str(path)) from None
+    verts = np.asarray(mesh.vertices, dtype=float) * prop.scale
+    if path.suffix.lower() in (".glb", ".gltf"):  # glTF is Y up; the scene is Z up
+        verts = verts[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
+    mesh = trimesh.Trimesh(verts, mesh.faces, process=True)
+    parts = mesh.split(only_watertight=False) or [mesh]
+    for j, part in enumerate(parts):
+        hull = part.convex_hull
+        name = f"mesh{index}_{j}"
+        spec.add_mesh(name=name, uservert=hull.vertices.ravel().tolist(),
+                      userface=hull.faces.ravel().tolist())
+        world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name,
+                       pos=list(prop.pos), quat=list(_yaw_quat(prop.yaw)),
+                       contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY,
+                       rgba=[0.45, 0.42, 0.38, 1.0])
+
+
+def touch_sensor_index(model: mujoco.MjModel, rig: Rig) -> np.ndarray:
+    """(B,) sensordata addresses of the bones' contact sensors, in ``rig.bones`` order."""
+    return np.array([model.sensor_adr[model.sensor(f"touch_{b.name}").id] for b in rig.bones])

@@ -1,0 +1,169 @@
+"""Batched MuJoCo simulation of control schedules (DESIGN §6).
+
+Each simulation starts from ``mj_resetData`` plus the start state (solver warm-start cleared),
+so a result never depends on what ran before it, and ``mujoco.batch`` keeps every simulation
+bit-identical to a plain ``mj_step`` loop at any thread count or batch composition. The
+per-step Python work is two array writes for the whole batch (servo targets into ``ctrl``,
+the group torque limits into the per-simulation ``actuator_forcerange``), so it is spread
+over the batch instead of paid per simulation.
+
+Goal frames are recorded every ``steps_per_frame`` physics steps from MuJoCo's own kinematics
+(body positions, exact body velocities from ``cvel``) and contact sensors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch, SimulationError
+
+from pipeline.rig import Rig
+from pipeline.motion.scene import touch_sensor_index
+
+_BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                 int(mujoco.mjtWarning.mjWARN_BADQVEL)]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """One simulation's controls: ``targets`` (S, J) servo targets (rad) and ``limits`` (S, J)
+    per-actuator torque limits (N m) for each of its S physics steps."""
+
+    targets: np.ndarray
+    limits: np.ndarray
+
+    @property
+    def n_steps(self) -> int:
+        return self.targets.shape[0]
+
+
+@dataclass
+class Rollout:
+    """Goal frames of one simulation: F = n_steps // steps_per_frame + 1 frames at
+    times (F,) s; qpos (F, nq); body_pos, body_vel (F, B, 3) world m and m/s; touching (F, B)
+    bool: the bone body touched the world in a physics step since the previous frame. status is "ok" or "diverged" with a reason;
+    a diverged rollout keeps the frames before the failure."""
+
+    times: np.ndarray
+    qpos: np.ndarray
+    body_pos: np.ndarray
+    body_vel: np.ndarray
+    touching: np.ndarray
+    status: str = "ok"
+    reason: str = ""
+
+
+class BatchSimulator:
+    """Runs up to ``capacity`` schedules at once on one model, on ``nthread`` threads."""
+
+    def __init__(self, model: mujoco.MjModel, rig: Rig, *, capacity: int = 32, nthread: int = 1):
+        self.model, self.rig = model, rig
+        self.capacity = capacity
+        self.steps_per_frame = max(1, int(round(1.0 / (rig.goal_rate * model.opt.timestep))))
+        self.frame_dt = self.steps_per_frame * model.opt.timestep
+        self.batch = Batch(model, nsim=capacity, nthread=nthread)
+        b = self.batch
+        self._ctrl, self._qpos, self._qvel = b.bind("ctrl"), b.bind("qpos"), b.bind("qvel")
+        self._xpos, self._cvel = b.bind("xpos"), b.bind("cvel")
+        self._com, self._sensor = b.bind("subtree_com"), b.bind("sensordata")
+        self._forcerange = b.expand("actuator_forcerange")
+        self._bodies = np.array([model.body(bone.body).id for bone in rig.bones])
+        self._roots = model.body_rootid[self._bodies]
+        self._touch = touch_sensor_index(model, rig)
+
+    def run(self, qpos0: np.ndarray, qvel0: np.ndarray, schedules: list[Schedule]) -> list[Rollout]:
+        """Simulate every schedule from the same start state (qpos0 (nq,), qvel0 (nv,))."""
+        out: list[Rollout] = []
+        for lo in range(0, len(schedules), self.capacity):
+            out.extend(self._run_chunk(qpos0, qvel0, schedules[lo:lo + self.capacity]))
+        return out
+
+    def _run_chunk(self, qpos0, qvel0, schedules: list[Schedule]) -> list[Rollout]:
+        # longest first, so the simulations still running are always a prefix [0, k)
+        order = sorted(range(len(schedules)), key=lambda i: -schedules[i].n_steps)
+        sched = [schedules[i] for i in order]
+        n, spf = len(sched), self.steps_per_frame
+        n_frames = np.array([s.n_steps // spf + 1 for s in sched])
+        last = (n_frames - 1) * spf  # a simulation steps until its last frame is recorded
+        targets, ranges = self._padded_controls(sched, int(last[0]) + 1)
+        rec = _Recorder(n, int(n_frames[0]), len(self._bodies), self.model.nq)
+        self.batch.reset(np.arange(n), stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._qpos[:n], self._qvel[:n] = qpos0, qvel0
+        failed: dict[int, str] = {}
+        for step in range(int(last[0]) + 1):
+            k = int(np.searchsorted(-last, -step, side="right"))  # count with last >= step
+            ids = np.arange(k) if not failed else np.array(
+                [i for i in range(k) if i not in failed], dtype=np.int64)
+            if ids.size == 0:
+                break
+            self._ctrl[:k] = targets[:k, step]
+            self._forcerange[:k] = ranges[:k, step]
+            frame = step % spf == 0
+            if frame:
+                rec.qpos[ids, step // spf] = self._qpos[ids]
+            self._step(ids, step, failed)
+            # contacts of every step, not only of frame steps, so short touches count
+            rec.touch_acc[ids] |= self._sensor[ids][:, self._touch] > 0
+            if frame:
+                self._record(rec, ids, step // spf, failed)
+        rollouts = [rec.rollout(i, int(n_frames[i]), self.frame_dt, failed.get(i, ""))
+                    for i in range(n)]
+        out: list[Rollout] = [None] * n  # type: ignore[list-item]
+        for pos, i in enumerate(order):
+            out[i] = rollouts[pos]
+        return out
+
+    def _padded_controls(self, sched: list[Schedule], n_steps: int):
+        """(n, n_steps, J) targets and (n, n_steps, J, 2) force ranges, each schedule held at
+        its last step past its end."""
+        n, J = len(sched), self.model.nu
+        targets = np.empty((n, n_steps, J))
+        limits = np.empty((n, n_steps, J))
+        for i, s in enumerate(sched):
+            m = min(s.n_steps, n_steps)
+            targets[i, :m], limits[i, :m] = s.targets[:m], s.limits[:m]
+            targets[i, m:], limits[i, m:] = s.targets[m - 1], s.limits[m - 1]
+        return targets, np.stack([-limits, limits], axis=-1)
+
+    def _step(self, ids: np.ndarray, step: int, failed: dict[int, str]) -> None:
+        try:
+            self.batch.step(ids)
+        except SimulationError as exc:  # those simulations kept their state; drop them
+            for i in exc.ids:
+                failed[int(i)] = (f"MuJoCo error at t={step * self.model.opt.timestep:.4f}s: "
+                                  f"{self.batch.error(int(i))}")
+
+    def _record(self, rec: "_Recorder", active, f: int, failed: dict[int, str]) -> None:
+        xpos = self._xpos[active][:, self._bodies]
+        cvel = self._cvel[active][:, self._bodies]
+        com = self._com[active][:, self._roots]
+        # cvel is [angular, linear] at the root's subtree com: move it to each body origin
+        vel = cvel[..., 3:] + np.cross(cvel[..., :3], xpos - com)
+        rec.body_pos[active, f], rec.body_vel[active, f] = xpos, vel
+        rec.touching[active, f] = rec.touch_acc[active]
+        rec.touch_acc[active] = False
+        warn = self.batch.warning[active][:, _BAD_WARNINGS, 0].sum(axis=1)
+        bad = (warn > 0) | ~np.isfinite(rec.qpos[active, f]).all(axis=1) \
+            | ~np.isfinite(vel).all(axis=(1, 2))
+        for i in active[bad]:
+            if int(i) not in failed:
+                failed[int(i)] = f"diverged at t={f * self.frame_dt:.4f}s (bad qacc/qpos or NaN)"
+
+
+class _Recorder:
+    """Frame buffers for one chunk of simulations."""
+
+    def __init__(self, n: int, F: int, B: int, nq: int):
+        self.qpos = np.zeros((n, F, nq))
+        self.body_pos = np.zeros((n, F, B, 3))
+        self.body_vel = np.zeros((n, F, B, 3))
+        self.touching = np.zeros((n, F, B), dtype=bool)
+        self.touch_acc = np.zeros((n, B), dtype=bool)
+
+    def rollout(self, i: int, n_frames: int, frame_dt: float, failure: str) -> Rollout:
+        return Rollout(times=np.arange(n_frames) * frame_dt, qpos=self.qpos[i, :n_frames],
+                       body_pos=self.body_pos[i, :n_frames], body_vel=self.body_vel[i, :n_frames],
+                       touching=self.touching[i, :n_frames],
+                       status="diverged" if failure else "ok", reason=failure)
