@@ -157,3 +157,26 @@ def spec_from_json(text: str) -> TransitionSpec:
 
 def _clip_state(d: dict) -> ClipState:
     return ClipState(d["clip"], d["at"], tuple(tuple(p) for p in d["bone_map"]))
+
+
+@dataclass(frozen=True)
+class ExpansionSummary:
+    """Counts of what a manifest expands to (``validate`` prints it)."""
+
+    transitions: int
+    chains: int
+    runs: int
+    evaluations: int
+    by_schedule: tuple[tuple[str, int, int, int], ...]  # (schedule, chains, runs, evaluations)
+
+
+def summarize(chains: list[Chain]) -> ExpansionSummary:
+    groups: dict[str, list[Chain]] = {}
+    for c in chains:
+        groups.setdefault(c.runs[0].schedule, []).append(c)
+    rows = tuple((name, len(cs), sum(len(c.runs) for c in cs), sum(c.evaluations for c in cs))
+                 for name, cs in groups.items())
+    return ExpansionSummary(
+        transitions=len({c.runs[0].transition for c in chains}), chains=len(chains),
+        runs=sum(len(c.runs) for c in chains), evaluations=sum(c.evaluations for c in chains),
+        by_schedule=rows)

@@ -191,6 +191,9 @@ class RunStore:
         path = self.root / self.checkpoint_rel(chain_id, step)
         return load_arrays(path) if path.is_file() else None
 
+    def remove_checkpoint(self, chain_id: str, step: int) -> None:
+        (self.root / self.checkpoint_rel(chain_id, step)).unlink(missing_ok=True)
+
     def record_run(self, row: dict[str, Any]) -> None:
         """Add (or replace) one run's row and rewrite runs.parquet sorted by run_order."""
         self._rows[row["run_id"]] = row

@@ -10,7 +10,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from pipeline.errors import ManifestError, PipelineError, suggest
+from pipeline.errors import ConfigError, ManifestError, PipelineError, suggest
 from pipeline.manifest.reader import Table
 from pipeline.paths import builtin_clips_dir
 
@@ -62,7 +62,7 @@ def resolve_file(t: Table, key: str, base: Path, *, what: str) -> str:
 
 
 def sampler_option_names() -> tuple[str, ...] | None:
-    """Fields of ``pipeline.samplers.SamplerConfig`` a manifest may set ([sampler] table), or
+    """Fields of ``pipeline.samplers.SamplerConfig`` a manifest's ``[sampler]`` table may set, or
     None when the sampler package is not available (then any numeric option passes)."""
     try:
         from pipeline.samplers import SamplerConfig  # type: ignore[attr-defined]
@@ -70,7 +70,21 @@ def sampler_option_names() -> tuple[str, ...] | None:
         return None
     if not dataclasses.is_dataclass(SamplerConfig):
         return None
-    return tuple(f.name for f in dataclasses.fields(SamplerConfig) if f.name != "n_random")
+    return tuple(f.name for f in dataclasses.fields(SamplerConfig)
+                 if f.name not in ("n_random", "batch_size"))
+
+
+def check_sampler_options(t: Table, options: list[tuple[str, float | int]]) -> None:
+    """Build a SamplerConfig from ``options`` so a bad value fails at ``sampler.<key>``."""
+    try:
+        from pipeline.samplers import SamplerConfig  # type: ignore[attr-defined]
+    except ImportError:
+        return
+    try:
+        SamplerConfig.from_dict(dict(options))
+    except ConfigError as exc:
+        message = str(exc).split(": ", 1)[-1] if exc.field else str(exc)
+        raise t.error(message, exc.field) from None
 
 
 def check_clip_times(manifest) -> None:
@@ -84,7 +98,7 @@ def check_clip_times(manifest) -> None:
         return
     for state in manifest.states:
         try:
-            clip = load_clip(state.clip, base_dir=Path(manifest.base_dir),
+            clip = load_clip(state.clip, rig=manifest.rig, base_dir=Path(manifest.base_dir),
                              bone_map=dict(state.bone_map) or None)
         except PipelineError as exc:
             raise ManifestError(f"cannot load clip: {exc}", field=f"states.{state.name}.clip",

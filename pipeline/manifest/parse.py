@@ -11,7 +11,9 @@ import tomllib
 from pathlib import Path
 
 from pipeline.errors import ConfigError, ManifestError, suggest
-from pipeline.manifest.external import resolve_clip_ref, resolve_file, sampler_option_names
+from pipeline.manifest.external import (
+    check_sampler_options, resolve_clip_ref, resolve_file, sampler_option_names,
+)
 from pipeline.manifest.model import (
     DEFAULT_FOOTSTEP_M, SAMPLERS, SIGMA_PARAMS, SINGLE, VARY_PARAMS, Manifest, RunSettings,
     ScheduleDef, StateDef, TransitionDef,
@@ -251,11 +253,20 @@ def _parse_environment(t: Table, base: Path) -> Environment:
     return Environment(tuple(boxes), tuple(meshes))
 
 
-def _parse_sampler_options(t: Table) -> tuple[tuple[str, float], ...]:
+def _parse_sampler_options(t: Table) -> tuple[tuple[str, float | int], ...]:
+    """``[sampler]``: extra SamplerConfig fields (n_random and batch_size come from the run
+    settings ``random_samples`` and ``batch_size``)."""
     valid = sampler_option_names()
     if valid is not None:
         t.finish(valid)
-    return tuple(sorted((k, t.number(k)) for k in t.data))
+    options = []
+    for key in t.data:
+        value = t.raw(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise t.error(f"expected a number, got {describe(value)}", key)
+        options.append((key, value))
+    check_sampler_options(t, options)
+    return tuple(sorted(options))
 
 
 def _wrap(t: Table, make):

@@ -1,0 +1,144 @@
+"""``python -m pipeline run MANIFEST``: run a manifest on Ray into a run directory.
+
+Exit codes: 0 every run finished ok; 1 some run failed (recorded with its reason in
+runs.parquet; the others continued); 2 invalid manifest, run directory of another manifest
+(without --force) or unreachable cluster, with nothing written; 130 interrupted (Ctrl-C): the
+directory is complete up to the last finished run, and the same command resumes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("manifest", help="the manifest TOML file")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="run directory (default runs/<name>, runs/<name>-x<F> with --scale)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="CPUs of the embedded local Ray (default: all cores)")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="join an existing Ray cluster (HOST:PORT from `ray start --head`)")
+    parser.add_argument("--scale", type=float, default=1.0, metavar="F",
+                        help="multiply budgets, random samples and repeats by F (rounded, >= 1)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace a run directory that holds another manifest's run")
+    parser.add_argument("--keep-checkpoints", action="store_true",
+                        help="keep every chain step's sampler checkpoint (default: the last)")
+    parser.add_argument("--no-export", action="store_true", help="skip exporting clips")
+    parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
+    parser.add_argument("--verbose", "-v", action="store_true",
+                        help="print a line for every finished run")
+    parser.add_argument("--problem-factory", default=None, help=argparse.SUPPRESS)  # tests
+
+
+class ProgressView:
+    """Renders ``pipeline.runner.Progress`` snapshots: a rich bar on a terminal (runs done/total,
+    evaluations/s, ETA), plain status lines every 15 s otherwise (CI logs)."""
+
+    PLAIN_EVERY_S = 15.0
+
+    def __init__(self, console, *, verbose: bool = False):
+        self.console, self.verbose = console, verbose
+        self._bar = self._task = None
+        self._last_plain = -1e9
+
+    def __enter__(self) -> "ProgressView":
+        if self.console.is_terminal:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._bar = Progress(
+                TextColumn("runs {task.completed}/{task.total}"), BarColumn(),
+                TextColumn("{task.fields[evals]}"), TextColumn("{task.fields[rate]} evals/s"),
+                TextColumn("ETA {task.fields[eta]}"), TimeElapsedColumn(),
+                console=self.console, transient=False)
+            self._bar.__enter__()
+            self._task = self._bar.add_task("runs", total=None, evals="", rate="-", eta="-")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+    def update(self, p) -> None:
+        from pipeline.commands.validate import format_duration
+
+        if p.last and (self.verbose or ": failed:" in p.last):
+            self.console.print(p.last, markup=False, highlight=False)
+        rate, eta = f"{p.evals_per_s:.1f}", format_duration(p.eta_s)
+        evals = f"{p.evals_done:,}/{p.evals_total:,} evals"
+        if self._bar is not None:
+            self._bar.update(self._task, completed=p.runs_done, total=p.runs_total,
+                             evals=evals, rate=rate, eta=eta)
+        elif p.elapsed_s - self._last_plain >= self.PLAIN_EVERY_S or \
+                (p.last and p.runs_done == p.runs_total):
+            self._last_plain = p.elapsed_s
+            print(f"runs {p.runs_done}/{p.runs_total} ({p.runs_failed} failed), {evals}, "
+                  f"{rate} evals/s, ETA {eta}", flush=True)
+
+    def print_summary(self, summary, out: Path) -> None:
+        from pipeline.commands.validate import format_duration
+
+        rate = summary.evaluations / summary.wall_s if summary.wall_s > 0 else 0.0
+        self.console.print(
+            f"{summary.runs_done} run(s) finished, {summary.runs_failed} failed, "
+            f"{summary.runs_skipped} already done; {summary.evaluations:,} evaluations in "
+            f"{format_duration(summary.wall_s)} ({rate:.1f}/s) -> {out}", highlight=False)
+        for run_id, transition, reason in summary.failures[:20]:
+            self.console.print(f"  failed {transition} {run_id}: {reason}", markup=False,
+                               highlight=False)
+
+
+def default_out(name: str, scale: float) -> Path:
+    return Path("runs") / (name if scale == 1 else f"{name}-x{scale:g}")
+
+
+def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> None:
+    """Export clips and render the report when those packages are installed."""
+    steps = [("pipeline.export", ("export_run", "export_run_dir"), args.no_export, "clips"),
+             ("reports", ("render_report", "render", "build_report"), args.no_report, "report")]
+    for module, names, skip, what in steps:
+        if skip:
+            continue
+        try:
+            mod = importlib.import_module(module)
+        except ImportError:
+            continue
+        fn = next((getattr(mod, n) for n in names if callable(getattr(mod, n, None))), None)
+        if fn is None:
+            continue
+        try:
+            fn(run_dir)
+            console.print(f"{what}: written under {run_dir}")
+        except Exception as exc:  # the runs are safe on disk; say what failed and go on
+            console.print(f"[yellow]{what} failed: {type(exc).__name__}: {exc}[/]")
+
+
+def run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from pipeline.manifest import load_manifest
+    from pipeline.runner import run_manifest
+
+    manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2
+    if args.workers is not None and args.workers < 1:
+        print("error: --workers must be >= 1", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else default_out(manifest.name, manifest.scale)
+    console = Console(stderr=False)
+    with ProgressView(console, verbose=args.verbose) as view:
+        summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
+                               force=args.force, progress_fn=view.update,
+                               keep_checkpoints=args.keep_checkpoints,
+                               **({"factory": args.problem_factory}
+                                  if args.problem_factory else {}))
+    view.print_summary(summary, out)
+    if summary.interrupted:
+        console.print(f"interrupted: re-run the same command to resume {out}")
+        return 130
+    _post_steps(out, args, console)
+    return 1 if summary.runs_failed else 0

@@ -1,0 +1,75 @@
+"""Ray execution of a manifest: chains of dependent tasks, resume, progress (DESIGN §10).
+
+``run_manifest(manifest, out_dir, ...)`` is the whole pipeline run: check the run directory
+(refusing another manifest's run unless ``force``), connect to Ray (embedded on loopback, or
+``address``), write ``manifest.resolved.toml`` and ``versions.json``, then run every unfinished
+run and record it. Progress goes to ``progress_fn``; nothing here prints.
+"""
+
+from __future__ import annotations
+
+import importlib
+import platform
+from pathlib import Path
+
+import pipeline
+from pipeline.jobs import expand
+from pipeline.manifest import Manifest, dumps_toml, fingerprint, to_dict
+from pipeline.runner.progress import Progress, ProgressFn
+from pipeline.runner.worker import DEFAULT_FACTORY
+from pipeline.store import RunStore
+
+__all__ = ["DEFAULT_FACTORY", "Progress", "ProgressFn", "RunSummary", "resolved_text",
+           "run_manifest", "versions"]
+
+
+def versions() -> dict[str, str]:
+    """Versions of the package and the libraries results depend on (for versions.json)."""
+    out = {"package": pipeline.__version__, "python": platform.python_version()}
+    for mod in ("numpy", "mujoco", "ray", "pyarrow"):
+        try:
+            out[mod] = importlib.import_module(mod).__version__
+        except ImportError:
+            out[mod] = ""
+    return out
+
+
+def resolved_text(manifest: Manifest, fp: str) -> str:
+    """``manifest.resolved.toml``: the resolved manifest plus a ``[pipeline]`` table."""
+    data = to_dict(manifest)
+    data["pipeline"] = {"fingerprint": fp, "version": pipeline.__version__,
+                        "scale": manifest.scale, "source": manifest.source}
+    return dumps_toml(data, header="Written by `python -m pipeline run`: the manifest with "
+                                   "every default applied.\nIt is itself a valid manifest.")
+
+
+def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None = None,
+                 workers: int | None = None, force: bool = False,
+                 progress_fn: ProgressFn | None = None, factory: str = DEFAULT_FACTORY,
+                 keep_checkpoints: bool = False):
+    """Run ``manifest`` into ``out_dir``; returns a ``RunSummary``.
+
+    Raises StoreError (another manifest's run in ``out_dir``) or ClusterError (Ray unreachable)
+    before writing anything.
+    """
+    from pipeline.runner.cluster import ray_session
+
+    fp = fingerprint(manifest, pipeline.__version__)
+    store = RunStore(out_dir)
+    store.check(fp, force=force)
+    chains = expand(manifest)
+    with ray_session(address, workers) as cpus:
+        from pipeline.runner.driver import run_chains
+
+        store.prepare(fp, resolved_text(manifest, fp),
+                      {"manifest": manifest.name, **versions()}, force=force)
+        return run_chains(chains, store, cluster_cpus=cpus, factory=factory,
+                          progress_fn=progress_fn, keep_checkpoints=keep_checkpoints)
+
+
+def __getattr__(name: str):
+    if name == "RunSummary":
+        from pipeline.runner.driver import RunSummary
+
+        return RunSummary
+    raise AttributeError(name)

@@ -1,0 +1,117 @@
+"""Connect to Ray: an embedded local instance bound to loopback, or an existing cluster.
+
+Embedded (no address): ``ray.init(num_cpus=workers, include_dashboard=False,
+_node_ip_address="127.0.0.1")`` with a short temp dir (Ray's socket paths must stay under 107
+bytes). Measured with Ray 2.61: ``_node_ip_address="127.0.0.1"`` alone is NOT enough, because
+``ray.init`` maps a loopback address to the machine's routable one
+(``services.resolve_ip_for_localhost``) and every service then listens there. Ray's local-only
+mode (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``, read by ``services.get_node_ip_address``) keeps the
+node on 127.0.0.1; we switch it on for the embedded session only (the environment variable for
+Ray's child processes, the constant for this process) and restore both afterwards. With it every
+Ray socket listens on 127.0.0.1 (checked with ``ss -ltn``).
+
+With an address, the GCS port is probed first so an unreachable cluster fails within seconds
+with a ``ClusterError`` instead of hanging in ``ray.init``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+from typing import Iterator
+
+from pipeline.errors import ClusterError
+
+PROBE_TIMEOUT_S = 3.0
+DEFAULT_TEMP_DIR = "/tmp/ray"
+
+
+def parse_address(address: str) -> tuple[str, int] | None:
+    """(host, port) of ``host:port`` or ``ray://host:port``; None for ``auto``/``local``."""
+    if address in ("auto", "local"):
+        return None
+    hostport = address.split("://", 1)[-1].rstrip("/")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ClusterError(f"--address {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379), "
+                           "ray://HOST:PORT or auto")
+    return host.strip("[]"), int(port)
+
+
+def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
+    """Raise ClusterError unless a TCP connection to the address's port opens in ``timeout``."""
+    target = parse_address(address)
+    if target is None:
+        return
+    try:
+        with socket.create_connection(target, timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ClusterError(f"cannot reach a Ray cluster at {address}: {exc.strerror or exc} "
+                           f"(is `ray start --head` running there?)") from None
+
+
+def _temp_dir() -> str:
+    path = os.environ.get("PIPELINE_RAY_TMPDIR", DEFAULT_TEMP_DIR)
+    if len(path) > 40:
+        raise ClusterError(f"Ray temp dir {path!r} is too long for Ray's socket paths "
+                           "(keep it under 40 characters)")
+    return path
+
+
+LOCAL_ONLY_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+@contextlib.contextmanager
+def _loopback_only() -> Iterator[None]:
+    """Ray's local-only mode (node address 127.0.0.1) for the duration of the block."""
+    from ray._private import ray_constants
+
+    old_env, old_const = os.environ.get(LOCAL_ONLY_ENV), ray_constants.ENABLE_RAY_CLUSTER
+    os.environ[LOCAL_ONLY_ENV] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = old_const
+        if old_env is None:
+            os.environ.pop(LOCAL_ONLY_ENV, None)
+        else:
+            os.environ[LOCAL_ONLY_ENV] = old_env
+
+
+def _init(address: str | None, workers: int | None) -> None:
+    import ray
+
+    common = {"log_to_driver": False, "configure_logging": False}
+    try:
+        if address:
+            probe(address)
+            ray.init(address=address, **common)
+        else:
+            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
+                     _node_ip_address="127.0.0.1", _temp_dir=_temp_dir(), **common)
+    except ClusterError:
+        raise
+    except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ValueError ...
+        raise ClusterError(f"cannot start or join Ray ({address or 'embedded'}): {exc}") from None
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[int]:
+    """Initialise Ray (unless it already is) and yield the cluster's CPU count.
+
+    Shuts Ray down on exit only if this call started it.
+    """
+    import ray
+
+    if ray.is_initialized():
+        yield int(ray.cluster_resources().get("CPU", 0))
+        return
+    with contextlib.ExitStack() as stack:
+        if not address:
+            stack.enter_context(_loopback_only())
+        _init(address, workers)
+        stack.callback(ray.shutdown)
+        yield int(ray.cluster_resources().get("CPU", 0))

@@ -1,0 +1,142 @@
+"""Driver loop: submit work items as Ray tasks, collect outcomes, write them to the store.
+
+Chained steps are submitted up front as dependent tasks: step k+1 takes step k's state object
+reference as its argument, so Ray runs it as soon as step k finishes, on any worker, and the
+state never passes through the driver's hands except to be checkpointed. Independent runs and
+other chains run in parallel. Only the driver writes files (``RunStore``), one finished run at a
+time. Ctrl-C (or a ``KeyboardInterrupt`` raised by the progress callback) cancels what is still
+pending and returns; every file already written is complete, so re-running resumes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import ray
+
+from pipeline.jobs import Chain, RunJob
+from pipeline.runner.plan import WorkItem, plan
+from pipeline.runner.progress import ProgressFn, ProgressTracker
+from pipeline.runner.records import curve_columns, failed_outcome, run_row
+from pipeline.runner.tasks import run_task
+from pipeline.runner.worker import DEFAULT_FACTORY, RunOutcome
+from pipeline.store import RunStore
+
+TICK_S = 0.5
+
+
+@dataclass
+class RunSummary:
+    """How a ``run_chains`` call ended. ``failures``: (run_id, transition, reason)."""
+
+    runs_total: int
+    runs_skipped: int = 0
+    runs_done: int = 0
+    runs_failed: int = 0
+    evaluations: int = 0
+    wall_s: float = 0.0
+    interrupted: bool = False
+    failures: list[tuple[str, str, str]] = field(default_factory=list)
+
+
+class _Submitted:
+    def __init__(self, item: WorkItem, out_ref, state_ref):
+        self.item, self.out_ref, self.state_ref = item, out_ref, state_ref
+
+
+def _submit(items: list[WorkItem], factory: str) -> list[_Submitted]:
+    subs: list[_Submitted] = []
+    for item in items:
+        prev = subs[item.after].state_ref if item.after is not None else item.state
+        out_ref, state_ref = run_task.remote(item.job, prev, factory)
+        subs.append(_Submitted(item, out_ref, state_ref))
+    return subs
+
+
+def _collect(sub: _Submitted) -> tuple[RunOutcome, dict | None]:
+    try:
+        out = ray.get(sub.out_ref)
+    except ray.exceptions.RayError as exc:
+        return failed_outcome(sub.item.job, f"task lost: {type(exc).__name__}: "
+                                            f"{str(exc).splitlines()[0][:300]}"), None
+    state = ray.get(sub.state_ref) if out.status == "ok" else None
+    return out, state
+
+
+def _record(store: RunStore, job: RunJob, out: RunOutcome, state: dict | None, *,
+            cluster_cpus: int, keep_checkpoints: bool) -> None:
+    best_path = ckpt = ""
+    if out.status == "ok":
+        store.write_curves(job.schedule, job.sampler, job.run_id, curve_columns(job, out))
+        if out.best_x is not None:
+            best_path = store.write_best(job.run_id, out.best_x)
+        if state is not None:
+            ckpt = store.write_checkpoint(job.chain_id, job.step, state)
+            if not keep_checkpoints and job.step > 0:
+                store.remove_checkpoint(job.chain_id, job.step - 1)
+    store.record_run(run_row(job, out, best_path=best_path, checkpoint_path=ckpt,
+                             cluster_cpus=cluster_cpus))
+
+
+def _describe(job: RunJob, out: RunOutcome) -> str:
+    what = f"{job.transition} {job.schedule}[{job.step}] {job.sampler} #{job.repeat}"
+    if out.status != "ok":
+        return f"{what}: failed: {out.reason}"
+    return f"{what}: best {out.best.get('fitness', float('nan')):.4g}"
+
+
+def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
+               factory: str = DEFAULT_FACTORY, progress_fn: ProgressFn | None = None,
+               keep_checkpoints: bool = False) -> RunSummary:
+    """Run every unfinished run of ``chains`` on the connected Ray cluster into ``store``."""
+    t0 = time.perf_counter()
+    all_runs = [r for c in chains for r in c.runs]
+    items = plan(chains, store.finished(), store.read_checkpoint)
+    todo = {it.job.run_id for it in items}
+    summary = RunSummary(len(all_runs), runs_skipped=len(all_runs) - len(items))
+    tracker = ProgressTracker(len(all_runs), sum(r.settings.samples for r in all_runs),
+                              runs_done=summary.runs_skipped,
+                              evals_done=sum(r.settings.samples for r in all_runs
+                                             if r.run_id not in todo))
+    pending: dict = {}
+    try:
+        if progress_fn:
+            progress_fn(tracker.snapshot())
+        pending = {s.out_ref: s for s in _submit(items, factory)}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=TICK_S)
+            for ref in ready:
+                sub = pending.pop(ref)
+                out, state = _collect(sub)
+                _record(store, sub.item.job, out, state, cluster_cpus=cluster_cpus,
+                        keep_checkpoints=keep_checkpoints)
+                _count(summary, tracker, sub.item.job, out)
+                if progress_fn:
+                    progress_fn(tracker.snapshot(_describe(sub.item.job, out)))
+            if not ready and progress_fn:
+                progress_fn(tracker.snapshot())
+    except KeyboardInterrupt:
+        summary.interrupted = True
+        _cancel(pending)
+    summary.wall_s = time.perf_counter() - t0
+    return summary
+
+
+def _count(summary: RunSummary, tracker: ProgressTracker, job: RunJob, out: RunOutcome) -> None:
+    failed = out.status != "ok"
+    summary.runs_done += 1
+    summary.runs_failed += int(failed)
+    summary.evaluations += out.evaluations
+    if failed:
+        summary.failures.append((job.run_id, job.transition, out.reason))
+    tracker.finished(job.settings.samples, out.evaluations, failed)
+
+
+def _cancel(pending: dict) -> None:
+    for sub in pending.values():
+        for ref in (sub.out_ref, sub.state_ref):
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # already finished or lost: nothing to cancel
+                pass

@@ -1,0 +1,45 @@
+"""Which runs still need to run, and from which state (resume, DESIGN §10).
+
+A run counts as finished when ``runs.parquet`` records it with status ``ok`` (failed runs are
+retried). An unchained chain runs every unfinished step independently. A chained chain restarts
+at its first unfinished step from the previous step's checkpoint; without that checkpoint it
+restarts from step 0 (rewriting the same rows, since runs are deterministic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from pipeline.jobs import Chain, RunJob
+
+
+@dataclass(frozen=True)
+class WorkItem:
+    """One run to submit. ``after``: index of the WorkItem whose state it continues (or None);
+    ``state``: checkpoint arrays to start from when the previous step finished earlier."""
+
+    job: RunJob
+    after: int | None = None
+    state: dict[str, np.ndarray] | None = None
+
+
+def plan(chains: list[Chain], finished: dict[str, dict],
+         read_checkpoint: Callable[[str, int], dict | None]) -> list[WorkItem]:
+    """Work items for every unfinished run of ``chains``, in submission order."""
+    items: list[WorkItem] = []
+    for chain in chains:
+        done = [finished.get(r.run_id, {}).get("status") == "ok" for r in chain.runs]
+        if not chain.chained:
+            items.extend(WorkItem(r) for r, d in zip(chain.runs, done) if not d)
+            continue
+        start = done.index(False) if False in done else len(done)
+        state = read_checkpoint(chain.chain_id, start - 1) if 0 < start < len(done) else None
+        if 0 < start < len(done) and state is None:
+            start = 0
+        for k in range(start, len(chain.runs)):
+            after = len(items) - 1 if k > start else None
+            items.append(WorkItem(chain.runs[k], after, state if k == start else None))
+    return items
