@@ -110,6 +110,8 @@ def load_rig(name: str) -> Rig:
     bones = tuple(Bone(name=k, body=v["body"], parent=v["parent"], joints=tuple(v["joints"]),
                        group=v["group"], importance=float(v["importance"]))
                   for k, v in meta["bones"].items())
+    # bones in body-id order, so per-bone arrays are plain slices of MuJoCo's per-body arrays
+    bones = tuple(sorted(bones, key=lambda b: model.body(b.body).id))
     return _assemble(name, folder, xml, model, bones, info)
 
 

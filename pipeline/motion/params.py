@@ -7,8 +7,9 @@ The optimizer sees x in [0, 1]^D, D = 34 K. Control point k (k = 1..K) holds, in
 - 3 torque limits (arms, legs, other) in [0, torque_max] N m.
 
 Knot 0 is the start pose at t = 0 (its torque limits are control point 1's). Targets and limits
-between knots follow a C1 cubic spline (PCHIP: shape preserving, so values stay inside the
-joint and torque limits between knots); a knot at the same time as the previous kept knot is
+between knots follow a C1 cubic spline (PCHIP, Fritsch-Carlson: shape preserving, so values stay
+inside the joint and torque limits between knots; implemented here in numpy because it runs once
+per evaluation on the hot path, and tested against scipy's ``PchipInterpolator``); a knot at the same time as the previous kept knot is
 dropped, which is how zero durations remove points.
 """
 
@@ -17,8 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-
 from pipeline.errors import ConfigError
 
 MAX_DURATION = 0.5  # s per control point (thesis 8.1)
@@ -79,9 +78,11 @@ class ParameterSpace:
                       end_angles: np.ndarray, end_vel: np.ndarray) -> np.ndarray:
         """The thesis's initial guess (8.4) as x; angles (J,) rad, velocities (J,) rad/s.
 
-        Durations 0.25 s; targets linear from the start to the end pose; control point 2 (the
-        second knot after knot 0... i.e. the first optimized one) continues the source motion
-        for 0.1 s and the second-last anticipates the target's; torque limits mid-range.
+        Durations 0.25 s; targets linear from the start to the end pose; the second control
+        point (knot 0, the start pose, being the first, so the first optimized point)
+        continues the source motion for 0.1 s and the second-last one anticipates the
+        target's (end angles - end velocities * 0.1 s); the last is the end pose; torque limits
+        mid-range.
         """
         K = self.K
         frac = np.arange(1, K + 1)[:, None] / K
@@ -119,4 +120,45 @@ def control_curve(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.n
     if len(times) == 2:  # PCHIP needs 2 points; that is a line
         u = ((at - times[0]) / (times[1] - times[0]))[:, None]
         return values[0] + u * (values[1] - values[0])
-    return PchipInterpolator(times, values, axis=0, extrapolate=False)(at)
+    return pchip(times, values, at)
+
+
+def _pchip_slopes(h: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Fritsch-Carlson slopes at the knots (the same rule as scipy's PchipInterpolator).
+
+    h (n-1,) knot spacings, delta (n-1, C) secant slopes -> (n, C) slopes.
+    """
+    n = len(h) + 1
+    m = np.zeros((n, delta.shape[1]))
+    w1 = 2 * h[1:] + h[:-1]
+    w2 = h[1:] + 2 * h[:-1]
+    d0, d1 = delta[:-1], delta[1:]
+    same = (np.sign(d0) * np.sign(d1)) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harm = (w1 + w2)[:, None] / (w1[:, None] / d0 + w2[:, None] / d1)
+    m[1:-1] = np.where(same, harm, 0.0)
+    m[0] = _pchip_end(h[0], h[1], delta[0], delta[1])
+    m[-1] = _pchip_end(h[-1], h[-2], delta[-1], delta[-2])
+    return m
+
+
+def _pchip_end(h0, h1, d0, d1) -> np.ndarray:
+    """One-sided three-point end slope, shape-preserving (scipy's ``_edge_case``)."""
+    d = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+    d = np.where(np.sign(d) != np.sign(d0), 0.0, d)
+    return np.where((np.sign(d0) != np.sign(d1)) & (np.abs(d) > np.abs(3 * d0)), 3 * d0, d)
+
+
+def pchip(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Evaluate the PCHIP spline through (times (n >= 3,), values (n, C)) at ``at`` inside
+    [times[0], times[-1]]: cubic Hermite pieces with Fritsch-Carlson slopes, C1, and within
+    the range of the neighbouring knot values on every piece."""
+    h = np.diff(times)
+    delta = np.diff(values, axis=0) / h[:, None]
+    m = _pchip_slopes(h, delta)
+    i = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(h) - 1)
+    u = ((at - times[i]) / h[i])[:, None]
+    hi = h[i][:, None]
+    h00, h10 = (1 + 2 * u) * (1 - u) ** 2, u * (1 - u) ** 2
+    h01, h11 = u ** 2 * (3 - 2 * u), u ** 2 * (u - 1)
+    return h00 * values[i] + h10 * hi * m[i] + h01 * values[i + 1] + h11 * hi * m[i + 1]

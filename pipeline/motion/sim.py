@@ -69,9 +69,15 @@ class BatchSimulator:
         self._xpos, self._cvel = b.bind("xpos"), b.bind("cvel")
         self._com, self._sensor = b.bind("subtree_com"), b.bind("sensordata")
         self._forcerange = b.expand("actuator_forcerange")
-        self._bodies = np.array([model.body(bone.body).id for bone in rig.bones])
-        self._roots = model.body_rootid[self._bodies]
-        self._touch = touch_sensor_index(model, rig)
+        ids = [model.body(bone.body).id for bone in rig.bones]
+        if ids != list(range(ids[0], ids[0] + len(ids))):
+            raise ValueError("rig bones must be contiguous MuJoCo bodies in id order")
+        self._bodies = slice(ids[0], ids[0] + len(ids))
+        self._root = int(model.body_rootid[ids[0]])
+        touch = touch_sensor_index(model, rig)
+        self._touch = slice(int(touch[0]), int(touch[0]) + len(touch))
+        if list(touch) != list(range(touch[0], touch[0] + len(touch))):
+            raise ValueError("contact sensors must be contiguous, in bone order")
 
     def run(self, qpos0: np.ndarray, qvel0: np.ndarray, schedules: list[Schedule]) -> list[Rollout]:
         """Simulate every schedule from the same start state (qpos0 (nq,), qvel0 (nv,))."""
@@ -88,26 +94,32 @@ class BatchSimulator:
         n_frames = np.array([s.n_steps // spf + 1 for s in sched])
         last = (n_frames - 1) * spf  # a simulation steps until its last frame is recorded
         targets, ranges = self._padded_controls(sched, int(last[0]) + 1)
-        rec = _Recorder(n, int(n_frames[0]), len(self._bodies), self.model.nq)
+        rec = _Recorder(n, int(n_frames[0]), self._bodies.stop - self._bodies.start,
+                        self.model.nq)
         self.batch.reset(np.arange(n), stage=mujoco.mjtStage.mjSTAGE_NONE)
         self._qpos[:n], self._qvel[:n] = qpos0, qvel0
         failed: dict[int, str] = {}
-        for step in range(int(last[0]) + 1):
-            k = int(np.searchsorted(-last, -step, side="right"))  # count with last >= step
+        running = np.searchsorted(-last, -np.arange(int(last[0]) + 1), side="right")
+        for step, k in enumerate(running.tolist()):
             ids = np.arange(k) if not failed else np.array(
                 [i for i in range(k) if i not in failed], dtype=np.int64)
             if ids.size == 0:
                 break
-            self._ctrl[:k] = targets[:k, step]
-            self._forcerange[:k] = ranges[:k, step]
+            self._ctrl[:k] = targets[step, :k]
+            self._forcerange[:k] = ranges[step, :k]
             frame = step % spf == 0
             if frame:
-                rec.qpos[ids, step // spf] = self._qpos[ids]
-            self._step(ids, step, failed)
+                rec.qpos[:k, step // spf] = self._qpos[:k]
+            self._step(ids if failed or k < self.capacity else None, step, failed)
             # contacts of every step, not only of frame steps, so short touches count
-            rec.touch_acc[ids] |= self._sensor[ids][:, self._touch] > 0
+            np.logical_or(rec.touch_acc[:k], self._sensor[:k, self._touch] > 0,
+                          out=rec.touch_acc[:k])
             if frame:
-                self._record(rec, ids, step // spf, failed)
+                self._record(rec, k, step // spf, failed)
+        rec.finish()
+        for i in range(n):
+            if i not in failed and not rec.finite(i, int(n_frames[i])):
+                failed[i] = "diverged (non-finite state)"
         rollouts = [rec.rollout(i, int(n_frames[i]), self.frame_dt, failed.get(i, ""))
                     for i in range(n)]
         out: list[Rollout] = [None] * n  # type: ignore[list-item]
@@ -116,18 +128,19 @@ class BatchSimulator:
         return out
 
     def _padded_controls(self, sched: list[Schedule], n_steps: int):
-        """(n, n_steps, J) targets and (n, n_steps, J, 2) force ranges, each schedule held at
-        its last step past its end."""
+        """(n_steps, n, J) targets and (n_steps, n, J, 2) force ranges, each schedule held at
+        its last step past its end (step-major, so one step's rows are contiguous)."""
         n, J = len(sched), self.model.nu
-        targets = np.empty((n, n_steps, J))
-        limits = np.empty((n, n_steps, J))
+        targets = np.empty((n_steps, n, J))
+        ranges = np.empty((n_steps, n, J, 2))
         for i, s in enumerate(sched):
             m = min(s.n_steps, n_steps)
-            targets[i, :m], limits[i, :m] = s.targets[:m], s.limits[:m]
-            targets[i, m:], limits[i, m:] = s.targets[m - 1], s.limits[m - 1]
-        return targets, np.stack([-limits, limits], axis=-1)
+            targets[:m, i], ranges[:m, i, :, 1] = s.targets[:m], s.limits[:m]
+            targets[m:, i], ranges[m:, i, :, 1] = s.targets[m - 1], s.limits[m - 1]
+        np.negative(ranges[..., 1], out=ranges[..., 0])
+        return targets, ranges
 
-    def _step(self, ids: np.ndarray, step: int, failed: dict[int, str]) -> None:
+    def _step(self, ids, step: int, failed: dict[int, str]) -> None:
         try:
             self.batch.step(ids)
         except SimulationError as exc:  # those simulations kept their state; drop them
@@ -135,19 +148,17 @@ class BatchSimulator:
                 failed[int(i)] = (f"MuJoCo error at t={step * self.model.opt.timestep:.4f}s: "
                                   f"{self.batch.error(int(i))}")
 
-    def _record(self, rec: "_Recorder", active, f: int, failed: dict[int, str]) -> None:
-        xpos = self._xpos[active][:, self._bodies]
-        cvel = self._cvel[active][:, self._bodies]
-        com = self._com[active][:, self._roots]
-        # cvel is [angular, linear] at the root's subtree com: move it to each body origin
-        vel = cvel[..., 3:] + np.cross(cvel[..., :3], xpos - com)
-        rec.body_pos[active, f], rec.body_vel[active, f] = xpos, vel
-        rec.touching[active, f] = rec.touch_acc[active]
-        rec.touch_acc[active] = False
-        warn = self.batch.warning[active][:, _BAD_WARNINGS, 0].sum(axis=1)
-        bad = (warn > 0) | ~np.isfinite(rec.qpos[active, f]).all(axis=1) \
-            | ~np.isfinite(vel).all(axis=(1, 2))
-        for i in active[bad]:
+    def _record(self, rec: "_Recorder", k: int, f: int, failed: dict[int, str]) -> None:
+        b = self._bodies
+        rec.body_pos[:k, f] = self._xpos[:k, b]
+        rec.cvel[:k, f] = self._cvel[:k, b]
+        rec.com[:k, f] = self._com[:k, self._root]
+        rec.touching[:k, f] = rec.touch_acc[:k]
+        rec.touch_acc[:k] = False
+        # MuJoCo's bad-qpos/qvel/qacc warnings also fire on NaN/inf, so this catches divergence
+        # at the frame it happens; the finiteness of what was recorded is checked once, at the end
+        bad = self.batch.warning[:k, _BAD_WARNINGS, 0].any(axis=1)
+        for i in np.flatnonzero(bad):
             if int(i) not in failed:
                 failed[int(i)] = f"diverged at t={f * self.frame_dt:.4f}s (bad qacc/qpos or NaN)"
 
@@ -161,6 +172,19 @@ class _Recorder:
         self.body_vel = np.zeros((n, F, B, 3))
         self.touching = np.zeros((n, F, B), dtype=bool)
         self.touch_acc = np.zeros((n, B), dtype=bool)
+        self.cvel = np.zeros((n, F, B, 6))
+        self.com = np.zeros((n, F, 3))
+
+    def finish(self) -> None:
+        """Body linear velocities from cvel, [angular, linear] at the root's subtree com, moved
+        to each body origin: v_b = v + w x (x_b - c). One vectorised pass for all frames."""
+        w, v = self.cvel[..., :3], self.cvel[..., 3:]
+        r = self.body_pos - self.com[:, :, None, :]
+        self.body_vel[:] = v + np.cross(w, r)
+
+    def finite(self, i: int, n_frames: int) -> bool:
+        return bool(np.isfinite(self.qpos[i, :n_frames]).all()
+                    and np.isfinite(self.body_vel[i, :n_frames]).all())
 
     def rollout(self, i: int, n_frames: int, frame_dt: float, failure: str) -> Rollout:
         return Rollout(times=np.arange(n_frames) * frame_dt, qpos=self.qpos[i, :n_frames],
