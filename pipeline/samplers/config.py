@@ -6,10 +6,11 @@ checkpoint can store it as one JSON string. Fields a sampler does not use are ig
 Chosen values (documented in ``docs/samplers.md``):
 
 - ``rel_std = 0.5``: a mutation's standard deviation in dimension i is half the chosen leaf's
-  width in i. At 0.5 about 68% of the mass of a sample in the middle of its leaf stays inside
-  the leaf's box, so a leaf's children mostly refine it, while the tails still reach the
-  neighbouring leaves; 1.0 spreads as wide as the leaf itself and behaved like uniform search
-  early on in 170-D, 0.25 stalled in local modes on the 10-D landscape.
+  width in i, so about 68% of a mutation of a sample in the middle of its leaf stays inside the
+  leaf (refining it) while the tails reach the neighbouring leaves. On the 10-D benchmark sweep
+  (5 seeds, 4,000 evaluations per step) 0.25, 0.5 and 1.0 differed by less than the spread over
+  seeds at every checkpoint; in 170-D leaf mutations hardly ever beat the greedy branch, so the
+  value barely matters there. 0.5 is the middle of that range.
 - ``batch_size = 32``: the number of consecutive samples asked from one frozen tree (see
   ``docs/samplers.md``, "Batches"). It is part of the sampler's definition: a run's samples
   depend on it, but not on how a driver chunks or orders the evaluation of a batch.

@@ -151,7 +151,7 @@ class KDTreeSampler(Sampler):
             self._pending[sid] = True
             return tree.sample(sid), "reeval"
         lo, hi = tree.leaf_box(leaf)
-        sigma = np.clip(cfg.rel_std * (hi - lo), cfg.sigma_min, cfg.sigma_max)
+        sigma = np.minimum(np.maximum(cfg.rel_std * (hi - lo), cfg.sigma_min), cfg.sigma_max)
         return truncnorm_sample(self._rng, tree.samples[sid], sigma), "mutation"
 
     # ----------------------------------------------------------------------------- checkpoints

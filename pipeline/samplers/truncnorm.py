@@ -38,10 +38,10 @@ def truncnorm_from_uniform(
     hi = np.where(flip, -a, b)
     with np.errstate(divide="ignore"):  # u == 0 gives log(0) = -inf, which logaddexp handles
         log_p = np.logaddexp(np.log1p(-u) + log_ndtr(lo), np.log(u) + log_ndtr(hi))
-    z = ndtri_exp(log_p)
-    z = np.clip(z, lo, hi)
+    # np.clip costs several times more than minimum/maximum on small arrays
+    z = np.minimum(np.maximum(ndtri_exp(log_p), lo), hi)
     z = np.where(flip, -z, z)
-    return np.clip(mean + std * z, low, high)
+    return np.minimum(np.maximum(mean + std * z, low), high)
 
 
 def truncnorm_sample(
