@@ -1,0 +1,68 @@
+"""``python -m pipeline evaluate --from stand --to crouch``: one transition's initial guess.
+
+Prints the fitness of the initial guess and each goal part. Only deterministic values (no
+timings), so two runs print the same text.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--from", dest="source", default="stand",
+                        help="source clip: built-in name or file (default stand)")
+    parser.add_argument("--from-at", type=float, default=None,
+                        help="leave time in the source clip, s (default: 1.0, or 0 if shorter)")
+    parser.add_argument("--to", dest="target", default="crouch",
+                        help="target clip: built-in name or file (default crouch)")
+    parser.add_argument("--to-at", type=float, default=0.0, help="enter time in the target, s")
+    parser.add_argument("--rig", default="humanoid30")
+    parser.add_argument("--offset", type=float, nargs=2, default=(0.0, 0.0),
+                        metavar=("FWD", "LEFT"), help="root offset of the goal, m")
+    parser.add_argument("--heading", type=float, default=0.0, help="goal heading change, deg")
+    parser.add_argument("--control-points", type=int, default=5)
+    for name, default in (("P", 0.2), ("R", 0.2), ("V", 0.4), ("J", 100.0), ("D", 1.0)):
+        parser.add_argument(f"--sigma-{name}", type=float, default=default,
+                            help=f"sigma_{name} (inf switches the goal off; default {default})")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.clips import load_clip
+    from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
+
+    at = args.from_at
+    if at is None:
+        at = min(1.0, load_clip(args.source, rig=args.rig).duration)
+    sigmas = Sigmas(P=args.sigma_P, R=args.sigma_R, V=args.sigma_V, J=args.sigma_J,
+                    D=args.sigma_D)
+    spec = TransitionSpec(source=ClipState(args.source, at), target=ClipState(args.target,
+                          args.to_at), rig=args.rig, root_offset=tuple(args.offset),
+                          heading=args.heading, sigmas=sigmas,
+                          control_points=args.control_points)
+    problem = build_problem(spec)
+    r = problem.evaluate(problem.initial_guess())
+    print(f"transition {args.source}@{at:g}s -> {args.target}@{args.to_at:g}s on {args.rig}, "
+          f"K = {spec.control_points}, D = {problem.dim}")
+    print(f"sigmas: P={_f(sigmas.P)} m, R={_f(sigmas.R)} m, V={_f(sigmas.V)} m/s, "
+          f"J={_f(sigmas.J)} m/s^3, D={_f(sigmas.D)}")
+    print(f"initial guess fitness f = {r.fitness:.6f}  ({r.status}{': ' + r.reason if r.reason else ''})")
+    if r.ok:
+        rows = [
+            ("cut frame i_max", f"{r.i_max}", f"t = {r.t_max:.4f} s"),
+            ("pose fitness f_Emax", f"{r.f_E:.6f}", "eq. 8.6-8.8"),
+            ("joint position error mu_P", f"{r.mu_P:.6f}", "m^2"),
+            ("root position error mu_R", f"{r.mu_R:.6f}", "m^2"),
+            ("velocity error mu_V", f"{r.mu_V:.6f}", "(m/s)^2"),
+            ("mean squared jerk mu_J", f"{r.mu_J:.3f}", f"(m/s^3)^2, factor "
+             f"{math.exp(-0.5 * r.mu_J / sigmas.J ** 2):.6f}"),
+            ("vital collisions mu_D", f"{r.mu_D:.3f}", f"factor {math.exp(-0.5 * r.mu_D / sigmas.D ** 2):.6f}"),
+        ]
+        for name, value, note in rows:
+            print(f"  {name:28s} {value:>14s}  {note}")
+    return 0
+
+
+def _f(v: float) -> str:
+    return "off" if math.isinf(v) else f"{v:g}"

@@ -1,0 +1,130 @@
+"""The transition problem: determinism, robustness, calibration, physics sanity, bad input."""
+
+import math
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from pipeline.errors import ConfigError, PipelineError, RigError
+from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
+
+PROBE = """
+import numpy as np
+from pipeline.motion import ClipState, TransitionSpec, build_problem
+p = build_problem(TransitionSpec(source=ClipState("stand", 1.0), target=ClipState("crouch", 0.0)))
+X = np.vstack([p.initial_guess(), np.random.default_rng(7).random((3, p.dim))])
+print(" ".join(float(r.fitness).hex() for r in p.evaluate_batch(X)))
+"""
+
+
+def test_same_x_is_bit_identical_in_two_processes(stand_crouch):
+    outs = [subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
+                           check=True).stdout.split() for _ in range(2)]
+    X = np.vstack([stand_crouch.initial_guess(), np.random.default_rng(7).random((3, 170))])
+    here = [float(r.fitness).hex() for r in stand_crouch.evaluate_batch(X)]
+    assert outs[0] == outs[1] == here
+
+
+def test_result_does_not_depend_on_batch_composition(stand_crouch):
+    rng = np.random.default_rng(11)
+    X = rng.random((6, stand_crouch.dim))
+    together = [r.fitness for r in stand_crouch.evaluate_batch(X)]
+    alone = [stand_crouch.evaluate(x).fitness for x in X[::-1]][::-1]
+    assert together == alone
+
+
+def test_random_and_extreme_x_never_raise_and_stay_in_unit_interval():
+    problem = build_problem(TransitionSpec(source=ClipState("stand", 1.0),
+                                           target=ClipState("crouch", 0.0), control_points=3))
+    rng = np.random.default_rng(0)
+    D = problem.dim
+    extremes = [np.zeros(D), np.ones(D), np.arange(D) % 2.0, 1.0 - np.arange(D) % 2.0,
+                np.full(D, 0.5)]
+    X = np.vstack([np.array(extremes), rng.random((2000 - len(extremes), D))])
+    fit = np.array([r.fitness for r in problem.evaluate_batch(X)])
+    assert fit.shape == (2000,)
+    assert np.all(np.isfinite(fit)) and np.all((fit >= 0.0) & (fit <= 1.0))
+
+
+def test_extremes_at_full_size(stand_crouch):
+    D = stand_crouch.dim
+    X = np.array([np.zeros(D), np.ones(D), np.arange(D) % 2.0, 1.0 - np.arange(D) % 2.0])
+    for r in stand_crouch.evaluate_batch(X):
+        assert math.isfinite(r.fitness) and 0.0 <= r.fitness <= 1.0
+
+
+def test_x_outside_the_box_is_an_invalid_sample_not_a_crash(stand_crouch):
+    x = stand_crouch.initial_guess()
+    x[3] = 1.5
+    r = stand_crouch.evaluate(x)
+    assert r.fitness == 0.0 and r.status == "invalid"
+
+
+def test_jerk_goal_spans_the_thesis_sweep(stand_crouch):
+    """sJ = 200 barely matters, sJ = 20 dominates, on the initial guess (JERK_UNIT = m/s^3)."""
+    for s_j, check in ((200.0, lambda f: f > 0.9), (20.0, lambda f: f < 0.5)):
+        r = stand_crouch.with_sigmas(Sigmas(J=s_j)).evaluate(stand_crouch.initial_guess())
+        assert check(math.exp(-0.5 * r.mu_J / s_j ** 2)), (s_j, r.mu_J)
+
+
+def test_initial_guess_keeps_the_character_on_its_feet(stand_crouch):
+    """Only the feet touch the ground and nothing sinks into it by more than 1 cm."""
+    p = stand_crouch
+    core = p._core
+    model, data = core.model, mujoco.MjData(core.model)
+    sched = p.schedule(p.initial_guess())
+    feet = {model.body(f).id for f in p.rig.feet}
+    saved = model.actuator_forcerange.copy()
+    mujoco.mj_resetData(model, data)
+    data.qpos[:], data.qvel[:] = core.start.qpos, core.start.qvel
+    deepest, touched = 0.0, set()
+    try:
+        for s in range(sched.n_steps):
+            data.ctrl[:] = sched.targets[s]
+            model.actuator_forcerange[:, 0], model.actuator_forcerange[:, 1] = \
+                -sched.limits[s], sched.limits[s]
+            mujoco.mj_step(model, data)
+            for c in data.contact[: data.ncon]:
+                for g in c.geom:
+                    body = int(model.geom_bodyid[g])
+                    if body:
+                        touched.add(body)
+                deepest = min(deepest, float(c.dist))
+    finally:
+        model.actuator_forcerange[:] = saved
+    assert touched <= feet, [model.body(b).name for b in touched - feet]
+    assert deepest > -0.01
+
+
+def test_result_parts_are_reported(stand_crouch):
+    r = stand_crouch.evaluate(stand_crouch.initial_guess())
+    assert r.ok and 0 < r.fitness < 1 and r.i_max > 0
+    assert r.t_max == pytest.approx(r.i_max * stand_crouch.frame_dt)
+    expect = r.f_E * math.exp(-0.5 * (r.mu_J / 100.0 ** 2 + r.mu_D / 1.0))
+    assert r.fitness == pytest.approx(expect)
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: Sigmas(P=0.0), "sigma.P"),
+    (lambda: Sigmas(J=-1.0), "sigma.J"),
+    (lambda: TransitionSpec(source=ClipState("stand"), target=ClipState("crouch"),
+                            control_points=0), "control_points"),
+    (lambda: build_problem(TransitionSpec(source=ClipState("stand", 99.0),
+                                          target=ClipState("crouch"))), "from.at"),
+    (lambda: build_problem(TransitionSpec(source=ClipState("stand", 1.0),
+                                          target=ClipState("crouch"), rig="humanoid31")), "rig"),
+])
+def test_bad_input_names_the_field(make, field):
+    with pytest.raises(ValueError) as info:
+        make()
+    assert isinstance(info.value, PipelineError) and isinstance(info.value, ConfigError)
+    assert info.value.field == field and field in str(info.value)
+
+
+def test_unknown_rig_suggests_the_nearest():
+    with pytest.raises(RigError, match="humanoid30"):
+        build_problem(TransitionSpec(source=ClipState("stand", 1.0), target=ClipState("crouch"),
+                                     rig="humanoid31"))
