@@ -54,10 +54,17 @@ class CMASampler(Sampler):
             return self.config.cma_popsize
         return 4 + int(3 * math.log(self.dim))  # cma's default
 
+    @property
+    def xfavorite(self) -> np.ndarray | None:
+        """(D,) cma's current favourite point (its mean, clipped to the box); None before a run."""
+        if self._es is None:
+            return None
+        return np.clip(np.asarray(self._es.result.xfavorite, dtype=np.float64), 0.0, 1.0)
+
     # ----------------------------------------------------------------------------- run control
     def _end_run(self) -> None:
         if self._es is not None:
-            self._warm_x = np.clip(np.asarray(self._es.result.xfavorite, dtype=np.float64), 0, 1)
+            self._warm_x = self.xfavorite
 
     def _begin_run(self, x0: np.ndarray) -> None:
         cfg = self.config
@@ -125,8 +132,7 @@ class CMASampler(Sampler):
         self._es.tell(list(self._pop), values)
         self._pop, self._pop_pos, self._pop_told = None, 0, []
         if self._es.stop():
-            centre = np.clip(np.asarray(self._es.result.xfavorite, dtype=np.float64), 0, 1)
-            self._es = self._new_es(centre, self._run_start[1])
+            self._es = self._new_es(self.xfavorite, self._run_start[1])
             self._restarts += 1
 
     # ----------------------------------------------------------------------------- checkpoints

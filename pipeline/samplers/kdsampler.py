@@ -16,7 +16,8 @@ best, otherwise a leaf chosen with probability w V^e / sum and its sample mutate
 with ``sigma_i = clip(rel_std * width_i, sigma_min, sigma_max)``, truncated exactly to the box.
 
 Batches: the tree and the greedy centre are frozen for blocks of ``batch_size`` consecutive
-samples; told fitness is buffered and inserted (in ask order) when the next block starts.
+samples; told fitness is buffered and inserted (in ask order) once the whole block is told (a
+last, partial block at the end of a run is inserted by the next ``begin_run``).
 """
 
 from __future__ import annotations
@@ -101,13 +102,14 @@ class KDTreeSampler(Sampler):
         return self.config.batch_size
 
     def _start_block(self) -> int:
-        self._flush()
-        self._frozen_best = self.best_x
         return self.config.batch_size
 
     def _tell(self, X: np.ndarray, f: np.ndarray, kinds: list[str]) -> None:
         self._buf_X.extend(X)
         self._buf_f.extend(f.tolist())
+        if self._told == self._block_end:  # the batch is complete: the tree takes it in
+            self._flush()
+            self._frozen_best = self.best_x
 
     def _flush(self) -> None:
         """Insert the buffered told samples, in ask order."""
