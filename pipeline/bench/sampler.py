@@ -6,10 +6,14 @@ the sweep's steps per seed; prints the best fitness after 250/500/1000/4000 eval
 (mean ± standard deviation over the seeds) per landscape, step and sampler. Then the sampler's
 own cost: microseconds per ask+tell with 4,000 samples stored, in 170-D (evaluation excluded).
 
+``--real`` adds the same comparison on the physics problem (stand -> crouch, a short sweep of
+sigma_J with the root goal off, as in the thesis's test case 3) with a small budget, and the
+cost of one physics evaluation, so the sampler's cost can be read as a share of it.
+
 Last line: one JSON object with ``ask_tell_us`` (the kd-tree sampler, ``sequential``),
 ``ask_tell_us_by_sampler``, ``sequential_vs_independent_at_500`` (mean over landscapes and
 steps 1.. of the ratio of mean bests at 500 evaluations; step 0 is the same run for both) and
-the per-step ratios.
+the per-step ratios; with ``--real`` also ``real_*`` keys.
 """
 
 from __future__ import annotations
@@ -18,12 +22,14 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from pipeline.samplers import SAMPLER_NAMES, SamplerConfig, make_sampler, optimize
-from pipeline.samplers.landscapes import MixtureLandscape, landscape_schedule
+from pipeline.samplers.driver import Problem
+from pipeline.samplers.landscapes import landscape_schedule
 
 CHECKPOINTS = (250, 500, 1000, 4000)
 COST_DIM = 170
@@ -41,6 +47,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samplers", default=",".join(SAMPLER_NAMES),
                         help=f"comma-separated subset of {', '.join(SAMPLER_NAMES)}")
     parser.add_argument("--batch-size", type=int, default=32, help="evaluations per batch")
+    parser.add_argument("--real", action="store_true",
+                        help="also compare on the stand -> crouch physics problem (sigma_J sweep)")
+    parser.add_argument("--real-budget", type=int, default=500,
+                        help="evaluations per run on the physics problem (default 500)")
+    parser.add_argument("--real-seeds", type=int, default=2,
+                        help="seeds per sampler on the physics problem (default 2)")
+    parser.add_argument("--real-sigma-j", default="200,110,20",
+                        help="the sigma_J sweep of the physics problem (default 200,110,20)")
 
 
 @dataclass(frozen=True)
@@ -73,25 +87,29 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     print(f"sampler benchmark: {s.seeds} seeds, {s.budget} evaluations per run, {s.steps} steps, "
           f"batch {s.batch_size}, config {SamplerConfig()}")
-    curves: dict[tuple[int, str], np.ndarray] = {}
+    curves: dict[tuple[str, str], np.ndarray] = {}
+    labels = []
     for dim in s.dims:
         schedule = landscape_schedule(dim, s.steps, seed=dim)
-        print(f"\n== {schedule[0].name}: sigma per step "
-              + ", ".join(f"{p.sigma:.3f}" for p in schedule))
+        label = schedule[0].name
+        labels.append(label)
+        print(f"\n== {label}: sigma per step " + ", ".join(f"{p.sigma:.3f}" for p in schedule))
         for name in s.samplers:
-            curves[dim, name] = _chains(name, schedule, s)
-        _print_table(dim, curves, s)
-    ratios = _ratios(curves, s)
+            curves[label, name] = _chains(name, schedule, s)
+        _print_table(label, curves, s)
+    ratios = _ratios(curves, labels, s, at=500)
     costs = {name: _ask_tell_us(name) for name in s.samplers}
     print(f"\nask+tell cost, {COST_SAMPLES} samples stored, {COST_DIM}-D (us per sample): "
           + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
+    real = _real_section(args, s, costs) if args.real else {}
     summary = _summary(ratios, costs, s, time.perf_counter() - t0)
+    summary.update(real)
     _print_targets(summary)
     print(json.dumps(summary, sort_keys=True))
     return 0
 
 
-def _chains(name: str, schedule: list[MixtureLandscape], s: Settings) -> np.ndarray:
+def _chains(name: str, schedule: list[Problem], s: Settings) -> np.ndarray:
     """(seeds, steps, budget) best-so-far curves: one chain over the schedule per seed."""
     out = np.empty((s.seeds, len(schedule), s.budget))
     for seed in range(s.seeds):
@@ -108,8 +126,8 @@ def _at(curve: np.ndarray, n: int) -> np.ndarray:
     return curve[..., min(n, curve.shape[-1]) - 1]
 
 
-def _print_table(dim: int, curves: dict, s: Settings) -> None:
-    checks = [c for c in CHECKPOINTS if c <= s.budget]
+def _print_table(label: str, curves: dict, s: Settings) -> None:
+    checks = [c for c in CHECKPOINTS if c < s.budget] + [s.budget]
     head = f"{'step':>4} {'sampler':<13}" + "".join(f"{'best@' + str(c):>22}" for c in checks)
     print(head)
     print("-" * len(head))
@@ -117,22 +135,22 @@ def _print_table(dim: int, curves: dict, s: Settings) -> None:
         for name in s.samplers:
             cells = []
             for c in checks:
-                v = _at(curves[dim, name][:, step], c)
+                v = _at(curves[label, name][:, step], c)
                 cells.append(f"{v.mean():>10.3e} ± {v.std():<9.2e}")
             print(f"{step:>4} {name:<13}" + "".join(f"{cell:>22}" for cell in cells))
         print()
 
 
-def _ratios(curves: dict, s: Settings) -> dict[str, float]:
-    """sequential / independent mean best at 500 evaluations, per landscape and step >= 1."""
+def _ratios(curves: dict, labels: list[str], s: Settings, at: int) -> dict[str, float]:
+    """sequential / independent mean best after ``at`` evaluations, per label and step >= 1."""
     out = {}
     if not {"sequential", "independent"} <= set(s.samplers):
         return out
-    for dim in s.dims:
+    for label in labels:
         for step in range(1, s.steps):
-            seq = _at(curves[dim, "sequential"][:, step], 500).mean()
-            ind = _at(curves[dim, "independent"][:, step], 500).mean()
-            out[f"{dim}d_step{step}"] = float(seq / ind) if ind > 0 else float("inf")
+            seq = _at(curves[label, "sequential"][:, step], at).mean()
+            ind = _at(curves[label, "independent"][:, step], at).mean()
+            out[f"{label}_step{step}"] = float(seq / ind) if ind > 0 else math.inf
     return out
 
 
@@ -153,6 +171,49 @@ def _ask_tell_us(name: str) -> float:
         spent += time.perf_counter() - t
         n += len(X)
     return 1e6 * spent / n
+
+
+def _real_section(args: argparse.Namespace, s: Settings, costs: dict) -> dict:
+    """The comparison on stand -> crouch over a sigma_J sweep (root goal off); ``real_*`` keys."""
+    from pipeline.motion import ClipState, TransitionSpec, build_problem
+
+    base = build_problem(TransitionSpec(source=ClipState("stand", 1.0),
+                                        target=ClipState("crouch", 0.0)))
+    values = [float(v) for v in args.real_sigma_j.split(",")]
+    sigmas = base.sigmas.with_value("R", math.inf)  # thesis 10.1: no root goal in case 3
+    schedule = [base.with_sigmas(sigmas.with_value("J", v)) for v in values]
+    rs = replace(s, seeds=args.real_seeds, budget=args.real_budget, steps=len(values))
+    eval_us = _eval_us(schedule[0])
+    print(f"\n== stand-crouch ({base.dim}-D physics, sigma_R off): sigma_J per step "
+          + ", ".join(f"{v:g}" for v in values)
+          + f"; {rs.seeds} seeds, {rs.budget} evaluations per run; {eval_us / 1e3:.1f} ms per evaluation")
+    curves = {("stand-crouch", name): _chains(name, schedule, rs) for name in rs.samplers}
+    _print_table("stand-crouch", curves, rs)
+    at = min(500, rs.budget)
+    ratios = _ratios(curves, ["stand-crouch"], rs, at=at)
+    kd = costs.get("sequential", math.nan)
+    print(f"sampler ask+tell / one physics evaluation: {kd / eval_us:.2%}")
+    return {
+        "real_eval_us": round(eval_us, 1),
+        "real_ask_tell_share_of_eval": round(kd / eval_us, 5),
+        "real_sequential_vs_independent_at": at,
+        "real_sequential_vs_independent": round(float(np.mean(list(ratios.values()))), 4)
+        if ratios else math.nan,
+        "real_sequential_vs_independent_by_step": {k: round(v, 4) for k, v in ratios.items()},
+        "real_best_at_end": {name: round(float(_at(curves["stand-crouch", name][:, -1],
+                                                   rs.budget).mean()), 6)
+                             for name in rs.samplers},
+    }
+
+
+def _eval_us(problem: Problem, n: int = 32) -> float:
+    """Microseconds per physics evaluation (a batch of random samples and the initial guess)."""
+    X = np.random.default_rng(0).random((n, problem.dim))
+    X[0] = problem.initial_guess()
+    problem.evaluate_batch(X[:2])  # warm-up
+    t = time.perf_counter()
+    problem.evaluate_batch(X)
+    return 1e6 * (time.perf_counter() - t) / n
 
 
 def _summary(ratios: dict, costs: dict, s: Settings, wall: float) -> dict:

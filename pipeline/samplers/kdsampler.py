@@ -78,6 +78,7 @@ class KDTreeSampler(Sampler):
             if self.name == "restart-best" and self._prev_best is not None:
                 self._queue.append((self._prev_best, "reeval"))
         self._queue.append((x0, "initial"))
+        self._mark_queued_as_pending()
         self._n_random_done = 0
         self._frozen_best = None
 
@@ -96,6 +97,15 @@ class KDTreeSampler(Sampler):
         # Without pruning the tree is kept: rebuilding it in insertion order gives the same tree.
         n = self._tree.n_samples
         self._stale, self._pending = [True] * n, [False] * n
+
+    def _mark_queued_as_pending(self) -> None:
+        """A queued first sample equal to a stale one is its re-evaluation: do not ask it twice."""
+        for x, _ in self._queue:
+            leaf = self._tree.find_leaf(x)
+            if leaf >= 0:
+                sid = self._tree.sample_at(leaf)
+                if self._stale[sid] and np.array_equal(self._tree.samples[sid], x):
+                    self._pending[sid] = True
 
     # ----------------------------------------------------------------------------- blocks
     def _next_block_length(self) -> int:

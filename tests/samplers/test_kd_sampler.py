@@ -158,3 +158,16 @@ def test_ask_and_tell_are_checked(bowl):
     s.tell(X[:2], [0.1, 0.2])
     s.tell(X[2:], [0.3, 0.0])
     assert s.n_evaluated == 4 and s.best_fitness == 0.3 and s.max_ask() == 4
+
+
+def test_an_initial_guess_equal_to_a_stale_sample_is_not_asked_again():
+    bowl = Bowl()
+    cfg = SamplerConfig(n_random=0, p_greedy=0.0, batch_size=6)
+    s = make_sampler("sequential", bowl.dim, seed=10, config=cfg)
+    s.begin_run(bowl.initial_guess())
+    _tell_all(s, bowl, s.ask(1)[0])
+    s.begin_run(bowl.initial_guess())  # the same guess: its evaluation is the re-evaluation
+    X, kinds = s.ask(6)
+    assert kinds == ["initial"] + ["mutation"] * 5
+    _tell_all(s, bowl, X)
+    assert not s.stale.any() and s.tree.n_samples == 6
