@@ -39,6 +39,14 @@ def parse_address(address: str) -> tuple[str, int] | None:
     return host.strip("[]"), int(port)
 
 
+def is_loopback(address: str) -> bool:
+    """True for a cluster address on this machine's loopback (joined in local-only mode, so the
+    driver registers as 127.0.0.1 like a cluster started with --node-ip-address 127.0.0.1)."""
+    target = parse_address(address)
+    return target is not None and (target[0] in ("localhost", "::1")
+                                   or target[0].startswith("127."))
+
+
 def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
     """Raise ClusterError unless a TCP connection to the address's port opens in ``timeout``."""
     target = parse_address(address)
@@ -110,7 +118,7 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
         yield int(ray.cluster_resources().get("CPU", 0))
         return
     with contextlib.ExitStack() as stack:
-        if not address:
+        if not address or is_loopback(address):
             stack.enter_context(_loopback_only())
         _init(address, workers)
         stack.callback(ray.shutdown)
