@@ -64,9 +64,14 @@ def to_dict(m: Manifest) -> dict[str, Any]:
     }
 
 
-@lru_cache(maxsize=256)
 def file_digest(path: str) -> str:
-    """sha256 of a file's bytes (hex), cached per process."""
+    """sha256 of a file's bytes (hex), cached per process by path, size and mtime."""
+    st = Path(path).stat()
+    return _digest(path, st.st_size, st.st_mtime_ns)
+
+
+@lru_cache(maxsize=256)
+def _digest(path: str, size: int, mtime_ns: int) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
