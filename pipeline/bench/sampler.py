@@ -199,6 +199,7 @@ def _real_section(args: argparse.Namespace, s: Settings, costs: dict) -> dict:
         "real_sequential_vs_independent_at": at,
         "real_sequential_vs_independent": round(float(np.mean(list(ratios.values()))), 4)
         if ratios else math.nan,
+        "real_sequential_vs_independent_geomean": round(_geomean(ratios.values()), 4),
         "real_sequential_vs_independent_by_step": {k: round(v, 4) for k, v in ratios.items()},
         "real_best_at_end": {name: round(float(_at(curves["stand-crouch", name][:, -1],
                                                    rs.budget).mean()), 6)
@@ -223,12 +224,19 @@ def _summary(ratios: dict, costs: dict, s: Settings, wall: float) -> dict:
         "ask_tell_us": round(kd, 1),
         "ask_tell_us_by_sampler": {k: round(v, 1) for k, v in costs.items()},
         "sequential_vs_independent_at_500": round(mean_ratio, 4),
+        # the mean of ratios is dominated by the hardest step; the geometric mean is not
+        "sequential_vs_independent_at_500_geomean": round(_geomean(ratios.values()), 4),
         "sequential_vs_independent_at_500_by_step": {k: round(v, 4) for k, v in ratios.items()},
         "seeds": s.seeds,
         "budget": s.budget,
         "steps": s.steps,
         "wall_s": round(wall, 1),
     }
+
+
+def _geomean(values) -> float:
+    v = np.asarray(list(values), dtype=np.float64)
+    return float(np.exp(np.log(v).mean())) if v.size and np.all(v > 0) else math.nan
 
 
 def _print_targets(summary: dict) -> None:
