@@ -1,0 +1,119 @@
+"""End to end on an embedded local Ray (2 workers, loopback): store contents, determinism,
+resume, interrupt-then-resume, failed runs, the CLI."""
+
+from __future__ import annotations
+
+import shutil
+
+import pandas as pd
+import pytest
+
+from conftest import assert_curves_match, comparable
+from pipeline.cli import main
+from pipeline.manifest import load_manifest
+from pipeline.paths import builtin_clips_dir
+from pipeline.runner import run_manifest
+from pipeline.store import CURVES_SCHEMA, RUNS_SCHEMA, load_curves, load_runs
+
+SYNTH = "pipeline.runner.synthetic:build_problem"
+
+
+@pytest.fixture(scope="module")
+def ray_embedded():
+    from pipeline.runner.cluster import ray_session
+
+    with ray_session(workers=2) as cpus:
+        yield cpus
+
+
+@pytest.fixture(scope="module")
+def reference(ray_embedded, tiny_manifest, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    summary = run_manifest(load_manifest(tiny_manifest), out)
+    assert (summary.runs_done, summary.runs_failed, summary.interrupted) == (4, 0, False)
+    return out
+
+
+def test_store_contents(reference):
+    runs, curves = load_runs(reference), load_curves(reference)
+    assert len(runs) == 4 and set(runs["status"]) == {"ok"}
+    assert len(curves) == 4 * 24
+    assert list(runs.columns) == RUNS_SCHEMA.names
+    assert list(curves.columns) == CURVES_SCHEMA.names + ["schedule", "sampler"]
+    assert set(curves["sampler"]) == {"sequential", "independent"}
+    assert all(w.startswith("127.0.0.1:") for w in runs["worker"]), "loopback only"
+    assert (runs["cluster_cpus"] == 2).all()
+    for rel in runs["best_path"]:
+        assert (reference / rel).is_file()
+    seq = runs[runs["sampler"] == "sequential"]
+    assert list(seq["previous_run_id"]) == ["", seq["run_id"].iloc[0]]
+    assert (reference / seq["checkpoint_path"].iloc[1]).is_file()
+    assert not (reference / seq["checkpoint_path"].iloc[0]).exists(), "older step pruned"
+    for name in ("manifest.resolved.toml", "versions.json"):
+        assert (reference / name).is_file()
+    assert load_manifest(reference / "manifest.resolved.toml").name == "tiny"
+
+
+def test_results_do_not_depend_on_workers(reference, in_process_curves):
+    assert_curves_match(reference, in_process_curves)
+
+
+def test_rerun_skips_finished_runs(reference, tiny_manifest):
+    before = load_runs(reference)
+    summary = run_manifest(load_manifest(tiny_manifest), reference)
+    assert (summary.runs_skipped, summary.runs_done) == (4, 0)
+    pd.testing.assert_frame_equal(load_runs(reference), before)
+
+
+def test_interrupt_then_resume_gives_the_identical_store(ray_embedded, reference, tiny_manifest,
+                                                         tmp_path):
+    out = tmp_path / "run"
+    seen = []
+
+    def stop_after_two(p):
+        seen.append(p)
+        if p.runs_done >= 2:
+            raise KeyboardInterrupt
+
+    first = run_manifest(load_manifest(tiny_manifest), out, progress_fn=stop_after_two)
+    assert first.interrupted and 2 <= len(load_runs(out)) < 4
+    second = run_manifest(load_manifest(tiny_manifest), out)
+    assert not second.interrupted and second.runs_skipped == len(load_runs(out)) - second.runs_done
+    want_runs, want_curves = comparable(reference)
+    got_runs, got_curves = comparable(out)
+    pd.testing.assert_frame_equal(got_runs, want_runs)
+    pd.testing.assert_frame_equal(got_curves, want_curves)
+    assert seen[-1].runs_done == 2 and seen[0].runs_total == 4
+
+
+def test_failed_run_is_recorded_and_exit_1(ray_embedded, tmp_path):
+    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "fail.toml")
+    manifest = tmp_path / "m.toml"
+    manifest.write_text("""
+name = "failing"
+[defaults]
+samples = 16
+random_samples = 4
+batch_size = 8
+control_points = 1
+[states.stand]
+clip = "stand"
+[states.crouch]
+clip = "crouch"
+[states.broken]
+clip = "fail.toml"
+[[transitions]]
+from = "stand"
+to = "crouch"
+[[transitions]]
+from = "stand"
+to = "broken"
+""")
+    out = tmp_path / "run"
+    code = main(["run", str(manifest), "--out", str(out), "--problem-factory", SYNTH,
+                 "--no-export", "--no-report"])
+    runs = load_runs(out).set_index("transition")
+    assert code == 1
+    assert runs.loc["stand-crouch", "status"] == "ok"
+    assert runs.loc["stand-broken", "status"] == "failed"
+    assert "synthetic failure" in runs.loc["stand-broken", "reason"]

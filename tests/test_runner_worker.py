@@ -1,0 +1,115 @@
+"""Worker side and resume planning, without Ray: determinism, chaining, failures, plan()."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from pipeline.jobs import expand
+from pipeline.manifest import load_manifest
+from pipeline.paths import builtin_clips_dir
+from pipeline.runner.plan import plan
+from pipeline.runner.records import curve_columns, run_row
+from pipeline.runner.worker import execute_run
+from pipeline.store import RUNS_SCHEMA
+
+SYNTH = "pipeline.runner.synthetic:build_problem"
+TINY = """
+name = "tiny"
+seed = 1
+[defaults]
+samples = 24
+random_samples = 8
+batch_size = 8
+control_points = 2
+[states.stand]
+clip = "stand"
+at = 1.0
+[states.crouch]
+clip = "{crouch}"
+[[transitions]]
+from = "stand"
+to = "crouch"
+footsteps = 1
+[[schedules]]
+name = "jerk"
+vary = "sigma.J"
+values = [200, 20]
+samplers = ["sequential", "independent"]
+"""
+
+
+def tiny_chains(tmp_path, crouch: str = "crouch"):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY.replace("{crouch}", crouch))
+    return expand(load_manifest(path))
+
+
+def run_chain(chain, factory=SYNTH):
+    outs, state = [], None
+    for job in chain.runs:
+        out, state = execute_run(job, state, factory)
+        outs.append(out)
+    return outs
+
+
+def test_synthetic_runs_are_deterministic_and_chain(tmp_path):
+    seq = tiny_chains(tmp_path)[0]
+    a, b = run_chain(seq), run_chain(seq)
+    for x, y in zip(a, b):
+        assert x.status == "ok" and x.evaluations == 24
+        assert np.array_equal(x.curves["fitness"], y.curves["fitness"])
+        assert list(x.curves["kind"]) == list(y.curves["kind"])
+    kinds = list(a[1].curves["kind"])
+    assert kinds[0] == "initial" and "reeval" in kinds, "step 1 re-evaluates carried samples"
+
+
+def test_rows_fit_the_store_schema(tmp_path):
+    job = tiny_chains(tmp_path)[0].runs[0]
+    out, _ = execute_run(job, None, SYNTH)
+    row = run_row(job, out, best_path="best/x.npy", checkpoint_path="", cluster_cpus=2)
+    assert set(row) == set(RUNS_SCHEMA.names)
+    cols = curve_columns(job, out)
+    assert len(cols["fitness"]) == 24 and cols["best_so_far"][-1] == out.best["fitness"]
+    assert out.eval_cpu_s <= out.cpu_s
+
+
+def test_failures_become_failed_outcomes(tmp_path):
+    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "fail.toml")
+    seq = tiny_chains(tmp_path, "fail.toml")[0]
+    out, state = execute_run(seq.runs[0], None, SYNTH)
+    assert out.status == "failed" and "synthetic failure" in out.reason and state is None
+    out, _ = execute_run(tiny_chains(tmp_path)[0].runs[1], None, SYNTH)
+    assert out.status == "failed" and "did not finish" in out.reason
+
+
+def test_real_problem_run(tmp_path):
+    job = tiny_chains(tmp_path)[1].runs[0]  # independent, sigma J 200
+    out, state = execute_run(job, None)
+    assert out.status == "ok", out.reason
+    assert out.dim == 68 and out.evaluations == 24 and state is None
+    assert 0 < out.best["fitness"] <= 1 and out.best_x.shape == (68,)
+    assert out.eval_cpu_s > 0.5 * out.cpu_s
+
+
+@pytest.mark.parametrize("done, ckpt, expect", [
+    ({}, set(), [(0, None, False), (1, 0, False), (2, None, False), (3, None, False)]),
+    ({0}, {0}, [(1, None, True), (2, None, False), (3, None, False)]),
+    ({0}, set(), [(0, None, False), (1, 0, False), (2, None, False), (3, None, False)]),
+    ({0, 1, 3}, {0, 1}, [(2, None, False)]),
+])
+def test_plan_resumes_from_checkpoints(tmp_path, done, ckpt, expect):
+    chains = tiny_chains(tmp_path)
+    runs = [r for c in chains for r in c.runs]
+    finished = {runs[i].run_id: {"status": "ok"} for i in done}
+
+    def read(chain_id, step):
+        hit = any(r.chain_id == chain_id and r.step == step and i in ckpt
+                  for i, r in enumerate(runs))
+        return {"x": np.zeros(1)} if hit else None
+
+    items = plan(chains, finished, read)
+    got = [(runs.index(it.job), it.after, it.state is not None) for it in items]
+    assert got == expect
