@@ -1,0 +1,146 @@
+"""``export_run``: (re-)export every transition's best clip from a run directory (DESIGN §10).
+
+For each transition, the run with the highest ``best_fitness`` among its ``ok`` runs (across
+schedule steps and samplers) is chosen. Its problem is rebuilt from the run directory's
+``manifest.resolved.toml`` (expanded with ``pipeline.jobs`` and matched by run id; the row's
+``spec_json`` is the fallback when the ids differ, e.g. after a version change), its best vector
+``best/<run_id>.npy`` is simulated again, and ``transition_clip`` cuts and blends it so the
+clip ends exactly on the target's pose. Written, atomically, to ``clips/<transition>/``:
+
+- ``transition.glb``, ``transition.bvh``: the transition (formats as asked);
+- ``preview.glb``, ``preview.bvh``: source tail + transition + target head (``preview.py``);
+- ``transition.json``: the sidecar (``sidecar.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from pipeline.errors import ConfigError, StoreError
+
+FORMATS = ("glb", "bvh")
+ProgressFn = Callable[[int, int, str], None]  # (transitions done, total, transition name)
+
+
+@dataclass(frozen=True)
+class ExportedTransition:
+    """One exported transition: its folder, the files written (kind -> path), the run used."""
+
+    transition: str
+    run_id: str
+    folder: Path
+    files: dict[str, Path]
+    fitness: float
+
+
+@dataclass
+class ExportSummary:
+    """What ``export_run`` wrote; ``skipped`` lists (transition, reason) with no ok run."""
+
+    run_dir: Path
+    exported: list[ExportedTransition] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+
+
+def check_formats(formats) -> tuple[str, ...]:
+    out = tuple(dict.fromkeys(f.strip().lower() for f in formats if f.strip()))
+    bad = [f for f in out if f not in FORMATS]
+    if bad or not out:
+        raise ConfigError(f"unknown export format(s) {', '.join(bad) or '(none)'}; expected "
+                          f"{', '.join(FORMATS)}", field="--format")
+    return out
+
+
+def best_rows(runs) -> tuple[dict[str, dict], list[tuple[str, str]]]:
+    """transition -> its best ok run row; plus (transition, reason) for those without one."""
+    best, skipped = {}, []
+    for name, group in runs.groupby("transition", sort=False):
+        ok = group[(group.status == "ok") & (group.best_path != "")
+                   & group.best_fitness.notna()]
+        if ok.empty:
+            skipped.append((str(name), "no run finished ok"))
+            continue
+        best[str(name)] = ok.sort_values(["best_fitness", "run_order"],
+                                         ascending=[False, True]).iloc[0].to_dict()
+    return best, skipped
+
+
+def _specs(run_dir: Path) -> dict:
+    """run_id -> TransitionSpec from the resolved manifest ({} if it cannot be expanded)."""
+    from pipeline.jobs import all_runs, expand
+    from pipeline.manifest import load_manifest
+
+    path = run_dir / "manifest.resolved.toml"
+    if not path.is_file():
+        raise StoreError(f"{run_dir} is not a run directory (no manifest.resolved.toml)")
+    manifest = load_manifest(path, check_clips=False)
+    return {job.run_id: job.spec for job in all_runs(expand(manifest))}
+
+
+def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
+               bvh_scale: float = 100.0, progress_fn: ProgressFn | None = None
+               ) -> ExportSummary:
+    """Export every transition of ``run_dir`` into ``run_dir/clips/<transition>/``.
+
+    formats: any of "glb", "bvh"; fps: export frame rate (Hz); bvh_scale: BVH units per metre
+    (100 = centimetres). Raises StoreError when ``run_dir`` is not a run directory.
+    """
+    from pipeline.store import load_runs
+
+    run_dir = Path(run_dir)
+    formats = check_formats(formats)
+    if not (math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"--fps must be > 0, got {fps}", field="--fps")
+    specs = _specs(run_dir)
+    best, skipped = best_rows(load_runs(run_dir))
+    summary = ExportSummary(run_dir, skipped=skipped)
+    for k, (name, row) in enumerate(best.items()):
+        summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps, bvh_scale))
+        if progress_fn is not None:
+            progress_fn(k + 1, len(best), name)
+    return summary
+
+
+def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],
+                fps: float, bvh_scale: float) -> ExportedTransition:
+    from pipeline.export.preview import clamp_to_limits, preview_clip
+    from pipeline.export.sidecar import sidecar
+    from pipeline.jobs import spec_from_json
+    from pipeline.motion import build_problem
+    from pipeline.motion.trajectory import transition_clip
+    from pipeline.store import atomic_write_bytes
+
+    spec = specs.get(row["run_id"]) or spec_from_json(row["spec_json"])
+    x = np.load(run_dir / row["best_path"], allow_pickle=False)
+    problem = build_problem(spec)
+    clip, clamped = clamp_to_limits(transition_clip(problem, x, fps=fps, name=name))
+    preview, segments = preview_clip(problem, clip)
+    folder = run_dir / "clips" / name
+    files: dict[str, Path] = {}
+    for label, c in (("transition", clip), ("preview", preview)):
+        for fmt in formats:
+            path = folder / f"{label}.{fmt}"
+            atomic_write_bytes(path, _encode(c, fmt, bvh_scale))
+            files[f"{label}.{fmt}"] = path
+    meta = sidecar(row, spec, clip, files, clamped=clamped, preview=segments,
+                   bvh_scale=bvh_scale)
+    files["transition.json"] = folder / "transition.json"
+    atomic_write_bytes(files["transition.json"], (json.dumps(meta, indent=2) + "\n").encode())
+    return ExportedTransition(name, str(row["run_id"]), folder, files,
+                              float(row["best_fitness"]))
+
+
+def _encode(clip, fmt: str, bvh_scale: float) -> bytes:
+    if fmt == "glb":
+        from pipeline.export.glb import glb_bytes
+
+        return glb_bytes(clip)
+    from pipeline.export.bvh import bvh_text
+
+    return bvh_text(clip, scale=bvh_scale).encode()
