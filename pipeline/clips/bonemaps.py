@@ -61,6 +61,9 @@ ROBOT_EXPRESSIVE: dict[str, str] = {
     "UpperLegR": "RightUpperLeg", "LowerLegR": "RightLowerLeg", "FootR": "RightFoot",
 }
 
+# Named example maps, usable as ``clip-info --bone-map robot-expressive``.
+EXAMPLE_MAPS: dict[str, dict[str, str]] = {"robot-expressive": ROBOT_EXPRESSIVE}
+
 _PREFIX = re.compile(r"^(?:.*[:|])?(?:mixamorig\d*)?", re.IGNORECASE)
 _DROP = re.compile(r"[\s_.\-]")
 
@@ -139,11 +142,35 @@ def check_user_map(user: dict[str, str], names: list[str] | tuple[str, ...],
     return inverted
 
 
+def _side(name: str) -> str:
+    """'L', 'R' or '' from a bone name's side marker (Left.., ..L, l_.., .._r, ...)."""
+    key = normalize_name(name)
+    raw = _PREFIX.sub("", name, count=1)
+    if key.startswith("left") or re.search(r"(^[lL][_.]|[_.\-]?L$|[_.\-]l$)", raw):
+        return "L"
+    if key.startswith("right") or re.search(r"(^[rR][_.]|[_.\-]?R$|[_.\-]r$)", raw):
+        return "R"
+    return ""
+
+
+def _example(missing: list[str], names) -> str:
+    """A bone_map example for the missing rig bones from look-alike file names."""
+    import difflib
+
+    pairs = []
+    for bone in missing[:3]:
+        pool = [n for n in names if _side(n) == _side(bone)]
+        close = difflib.get_close_matches(bone, pool, n=1, cutoff=0.4)
+        pairs.append(f'{close[0] if close else "<file bone>"} = "{bone}"')
+    return "{ " + ", ".join(pairs) + " }"
+
+
 def resolve_bone_map(names: list[str] | tuple[str, ...], rig_bones: tuple[str, ...],
-                     user: dict[str, str] | None, *, source: str, root: str = "Hips"
-                     ) -> BoneMapping:
+                     user: dict[str, str] | None, *, source: str, root: str = "Hips",
+                     required: tuple[str, ...] = ()) -> BoneMapping:
     """Map the rig's bones onto a file's joints (``names``): the user map first, the best
-    built-in map for the rest. Raises BoneMapError if the rig's root bone stays unmapped."""
+    built-in map for the rest. Raises BoneMapError if the rig's root bone or a ``required``
+    bone (the legs: a simulated humanoid stands on them) stays unmapped."""
     kind, mapping = best_builtin(names)
     if user:
         chosen = check_user_map(dict(user), names, rig_bones, source)
@@ -151,12 +178,13 @@ def resolve_bone_map(names: list[str] | tuple[str, ...], rig_bones: tuple[str, .
         extra = {r: s for r, s in mapping.items() if r not in chosen and s not in used}
         mapping = {**chosen, **extra}
         kind = f"user+{kind}" if extra else "user"
-    if root not in mapping:
+    missing = [b for b in (root, *required) if b not in mapping]
+    if missing:
         raise BoneMapError(
-            f"no bone of the file maps to the rig's {root!r} (and the built-in Mecanim, Mixamo "
-            f"and CMU maps match too little); give a bone_map table of file bone = rig bone, "
-            f"e.g. {{ {names[0] if names else 'pelvis'} = \"{root}\" }}; the file's bones: "
-            f"{', '.join(names)}", source=source, field="bone_map")
+            f"no bone of the file maps to the rig's {', '.join(missing)} (the built-in Mecanim, "
+            f"Mixamo and CMU maps match {len(mapping)} of {len(rig_bones)} rig bones); give a "
+            f"bone_map table of file bone = rig bone, e.g. {_example(missing, names)}; the "
+            f"file's bones: {', '.join(names)}", source=source, field="bone_map")
     ordered = {b: mapping[b] for b in rig_bones if b in mapping}
     used = set(ordered.values())
     return BoneMapping(ordered, kind, tuple(b for b in rig_bones if b not in ordered),

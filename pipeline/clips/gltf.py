@@ -83,6 +83,22 @@ def _looks_like_json_gltf(path: Path) -> bool:
     return isinstance(doc, dict) and "asset" in doc
 
 
+def clip_file_kind(path: str | Path) -> str:
+    """``"gltf"`` (GLB or glTF JSON) or ``"bvh"`` by the file's content, whatever its name;
+    ClipError for anything else."""
+    path = Path(path)
+    try:
+        head = path.read_bytes()[:64]
+    except OSError as exc:
+        raise ClipError(f"cannot read the file: {exc.strerror}", source=str(path)) from None
+    if head[:4] == b"glTF" or (head.lstrip()[:1] == b"{" and _looks_like_json_gltf(path)):
+        return "gltf"
+    if head.lstrip(b"\xef\xbb\xbf \t\r\n")[:9].upper() == b"HIERARCHY":
+        return "bvh"
+    raise ClipError("neither a BVH file (no HIERARCHY header) nor glTF/GLB (no 'glTF' magic, "
+                    "not glTF JSON)", source=str(path), field="file")
+
+
 def _buffer_bytes(g, i: int, path: Path) -> bytes:
     uri = g.buffers[i].uri
     if not uri:

@@ -304,7 +304,9 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
     """
     sk = rig_skeleton(rig)
     m, dropped = drop_lead_in(m)
-    mapping = resolve_bone_map(m.names, sk.names, bone_map, source=m.source, root=sk.names[0])
+    legs = tuple(b.name for b in sk.rig.bones if b.group == "legs")
+    mapping = resolve_bone_map(m.names, sk.names, bone_map, source=m.source, root=sk.names[0],
+                               required=legs)
     idx = {r: m.names.index(s) for r, s in mapping.rig_to_source.items()}
     axes = source_axes(m, idx)
     align = rest_alignment(m, idx, sk, axes)

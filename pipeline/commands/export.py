@@ -1,0 +1,54 @@
+"""``python -m pipeline export RUN_DIR``: (re-)export a run directory's best clips.
+
+Writes ``RUN_DIR/clips/<transition>/`` with ``transition.glb``/``.bvh``, the stitched
+``preview.glb``/``.bvh`` and ``transition.json`` (see ``pipeline.export``). ``--validate`` also
+runs the Khronos glTF-Validator on every GLB written (needs ``npm ci --prefix
+tools/gltf-validator``). Exit codes: 0 exported (and valid); 1 nothing to export, or a file
+failed validation; 2 not a run directory or bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", help="a run directory written by `run`")
+    parser.add_argument("--format", default="glb,bvh", metavar="LIST",
+                        help="comma-separated formats to write: glb, bvh (default both)")
+    parser.add_argument("--fps", type=float, default=30.0, help="export frame rate (default 30)")
+    parser.add_argument("--bvh-scale", type=float, default=100.0, metavar="UNITS",
+                        help="BVH units per metre (default 100: centimetres; 1: metres)")
+    parser.add_argument("--validate", action="store_true",
+                        help="run the Khronos glTF-Validator on the GLB files written")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.errors import ValidationError
+    from pipeline.export import export_run
+
+    def progress(done: int, total: int, name: str) -> None:
+        print(f"[{done}/{total}] {name}", flush=True)
+
+    summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
+                         bvh_scale=args.bvh_scale, progress_fn=progress)
+    for name, reason in summary.skipped:
+        print(f"skipped {name}: {reason}")
+    for item in summary.exported:
+        files = ", ".join(sorted(p.name for p in item.files.values()))
+        print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}) -> "
+              f"{item.folder} [{files}]")
+    if not summary.exported:
+        print(f"nothing to export in {args.run_dir}")
+        return 1
+    if args.validate:
+        from pipeline.export.validate import check_gltf
+
+        glbs = [p for item in summary.exported for p in item.files.values() if p.suffix == ".glb"]
+        try:
+            check_gltf(glbs)
+        except ValidationError as exc:
+            print(f"validation failed: {exc}")
+            return 1
+        print(f"glTF-Validator: {len(glbs)} file(s), 0 errors, 0 warnings")
+    return 0
