@@ -1,0 +1,111 @@
+"""The crossfade a user would otherwise ship: the baseline the physics clip is compared with.
+
+Over the same duration T as the physics clip, frame k at time t = k / fps blends
+
+    source(leave + t)  ->  target(enter - T + t)   with the linear weight w = t / T,
+
+i.e. the source clip keeps playing past its leave time while the target clip plays into its
+enter time, so the crossfade starts exactly on the source's frame at the leave time and ends
+exactly on the target's frame at the enter time. The target clip is placed in the world by the
+same transform as the goal (``root_offset``, ``heading``). Per frame: every hinge angle and the
+root position are interpolated linearly, the root rotation by shortest-arc slerp (a hinge has
+one degree of freedom, so per-joint slerp is a linear interpolation of its angle). A clip
+sampled outside its time range holds its first or last frame (a target entered at 0 s stands
+still in its first pose before it starts).
+
+Everything here is numpy on generalized positions (F, 7 + J): root xyz (m), root quaternion
+(w, x, y, z), hinge angles (rad).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions (w, x, y, z), broadcasting over leading axes."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_slerp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
+    """Shortest-arc slerp of unit quaternions (4,) at u in [0, 1]."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    dot = float(np.dot(q0, q1))
+    if dot < 0.0:
+        q1, dot = -q1, -dot
+    if dot > 0.9995:
+        q = q0 + u * (q1 - q0)
+        return q / np.linalg.norm(q)
+    theta = np.arccos(min(dot, 1.0))
+    return (np.sin((1 - u) * theta) * q0 + np.sin(u * theta) * q1) / np.sin(theta)
+
+
+def heading(qpos: np.ndarray) -> float:
+    """Yaw (rad) of the root's forward axis (+X) projected on the ground, for one qpos."""
+    w, x, y, z = np.asarray(qpos, float)[3:7]
+    return float(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Turn by ``yaw`` (rad) about Z through ``pivot`` (3,), then move by ``shift`` (3,) (m)."""
+
+    yaw: float
+    shift: np.ndarray
+    pivot: np.ndarray
+
+    @classmethod
+    def between(cls, clip_qpos: np.ndarray, placed_qpos: np.ndarray) -> "Placement":
+        """The ground-plane placement that takes a clip frame's root onto ``placed_qpos``'s root
+        (same height, the heading turned): how the goal state was made from the target clip."""
+        c, g = np.asarray(clip_qpos, float), np.asarray(placed_qpos, float)
+        pivot = np.array([c[0], c[1], 0.0])
+        return cls(heading(g) - heading(c), np.array([g[0] - c[0], g[1] - c[1], 0.0]), pivot)
+
+    def apply(self, qpos: np.ndarray) -> np.ndarray:
+        """Placed copy of generalized positions (..., 7 + J)."""
+        q = np.array(qpos, dtype=float)
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        q[..., :3] = (q[..., :3] - self.pivot) @ rot.T + self.pivot + self.shift
+        qz = np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
+        q[..., 3:7] = quat_mul(qz, q[..., 3:7])
+        return q
+
+
+def sample_clamped(clip, t: float) -> np.ndarray:
+    """``clip.sample(t)`` with t clamped to the clip's range [0, duration] (s)."""
+    return clip.sample(min(max(float(t), 0.0), clip.duration))
+
+
+def blend_pose(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    """(1 - w) a + w b for positions and angles, slerp for the root quaternion; a, b (7 + J,)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    out = a + w * (b - a)
+    out[3:7] = quat_slerp(a[3:7], b[3:7], w)
+    return out
+
+
+def crossfade_frames(source, leave: float, target, enter: float, placement: Placement,
+                     n_frames: int, fps: float) -> np.ndarray:
+    """The crossfade's frames (n_frames, 7 + J) at ``fps`` Hz, lasting (n_frames - 1) / fps s.
+
+    source, target: clips with ``sample(t)`` and ``duration``; leave, enter: clip times (s).
+    """
+    n = max(int(n_frames), 1)
+    T = (n - 1) / fps
+    out = []
+    for k in range(n):
+        t = k / fps
+        w = t / T if T > 0 else 1.0
+        a = sample_clamped(source, leave + t)
+        b = placement.apply(sample_clamped(target, enter - T + t))
+        out.append(blend_pose(a, b, w))
+    return np.array(out)

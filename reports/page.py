@@ -1,0 +1,220 @@
+"""``render_report``: a run directory -> ``report/index.html`` (issue 6, DESIGN §11).
+
+Order of work: read the directory; build the sampler panels and tables; per transition pick
+the best run, rebuild its clip and the crossfade and measure both; render every picture in one
+batch (MuJoCo offscreen, or skeletons); compose filmstrips and previews; write the page
+atomically. Progress goes to ``progress_fn(message, fraction)``; nothing here prints.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from reports import curves, sections
+from reports.camera import VIEWS, frame_view
+from reports.data import RunData, load_run_dir
+from reports.goalparts import goal_chart, goal_parts
+from reports.health import format_duration, health_of
+from reports.html import cards, esc, num, page
+from reports.images import animation_uri, data_uri, filmstrip, preview_frames
+from reports.kinematics import ClipKinematics
+from reports.render import FrameRenderer, Shot
+from reports.smoothing import THESIS_WIDTH
+from reports.tables import build_panels, panel_table
+from reports.transitions import Motion, best_runs, build_motion, describe_failure
+
+ProgressFn = Callable[[str, float], None]
+FILMSTRIP_FRAMES = 8
+STRIP_SIZE = (150, 190)  # px per filmstrip frame
+PREVIEW_SIZE = (220, 260)  # px per preview panel
+PREVIEW_STEP = 2  # every 2nd 30 fps frame: a 15 fps animation
+
+
+def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = THESIS_WIDTH,
+                  renderer: str = "auto", progress_fn: ProgressFn | None = None) -> Path:
+    """Write ``run_dir/report/index.html`` and return its path.
+
+    raw: plot the recorded curves instead of the eq. 10.1 smoothing (width ``smoothing``
+    samples). renderer: ``auto`` | ``mujoco`` | ``skeleton`` (see ``reports.render``).
+    Raises ``ReportError`` if ``run_dir`` holds no runs.parquet.
+    """
+    say = progress_fn or (lambda message, fraction: None)
+    say("reading the run directory", 0.0)
+    data = load_run_dir(run_dir)
+    say("fitness curves and tables", 0.1)
+    samplers_html = _sampler_sections(data, None if raw else smoothing)
+    views, renderer_name, note = _transitions(data, renderer, say)
+    say("writing the page", 0.95)
+    text = _document(data, samplers_html, views, renderer_name, note,
+                     smoothing=None if raw else smoothing)
+    out = Path(run_dir) / "report" / "index.html"
+    from pipeline.store import atomic_write_bytes
+
+    atomic_write_bytes(out, text.encode("utf-8"))
+    say(f"report written: {out}", 1.0)
+    return out
+
+
+def _sampler_sections(data: RunData, smoothing: int | None) -> str:
+    """One figure + table per (schedule, transition)."""
+    panels = build_panels(data.runs, data.curves)
+    groups: dict[tuple[str, str], list] = {}
+    for p in panels:
+        groups.setdefault((p.schedule, p.transition), []).append(p)
+    out = []
+    for (schedule, transition), group in groups.items():
+        svg = curves.curves_figure(group, smoothing=smoothing)
+        tables = [panel_table(p) for p in group]
+        out.append(sections.sampler_panel(f"{schedule} · {transition}",
+                                          _curve_caption(group, smoothing), svg, group, tables))
+    return "".join(out) or '<p class="muted">No curves recorded yet.</p>'
+
+
+def _curve_caption(group: list, smoothing: int | None) -> str:
+    reps = sorted({len(s.curves) for p in group for s in p.series if s.curves.size})
+    n = max((s.curves.shape[1] for p in group for s in p.series if s.curves.size), default=0)
+    how = (f"<b>smoothed</b> with the thesis's triangular kernel (eq. 10.1, a = {smoothing} "
+           "samples, weights normalized to sum 1; at the ends the weights that exist are "
+           "renormalized)" if smoothing else "<b>raw</b> (as recorded, no smoothing)")
+    warn = (f" The kernel is wide for runs of {n} samples; <code>--raw</code> or "
+            "<code>--smooth</code> shows more detail." if smoothing and n < 4 * smoothing else "")
+    return (f"Mean best-so-far fitness over {'/'.join(map(str, reps)) or 0} repeat(s) per "
+            f"sampler, shaded: interquartile band over repeats; log scale; {how}; grey: the "
+            f"uniform random samples after each reset.{warn} The table uses the raw curves: "
+            "samples each sampler's mean curve needed to reach the independent sampler's mean "
+            "final best in the same step.")
+
+
+def _transitions(data: RunData, mode: str, say: ProgressFn
+                 ) -> tuple[list[sections.TransitionView], str, str]:
+    """Transition cards' content, the renderer used and its note."""
+    best = best_runs(data.runs, data.exports, data.root)
+    views, motions = [], {}
+    for k, (name, row) in enumerate(best.items()):
+        say(f"rebuilding {name}", 0.15 + 0.3 * k / max(len(best), 1))
+        view = sections.TransitionView(name, row, files=_files(data, name))
+        if row is not None:
+            view.parts = goal_parts(row)
+            view.goal_svg = goal_chart(view.parts)
+            try:
+                motions[name] = build_motion(data.root, row)
+            except Exception as exc:  # a missing clip file, an old run directory ...
+                view.error = describe_failure(exc)
+        views.append(view)
+    say("rendering pictures", 0.5)
+    specs, shots, plan = _plan_shots(motions)
+    rendered = FrameRenderer(mode).render(specs, shots)
+    say("composing images", 0.85)
+    for view in views:
+        if view.name in motions:
+            _fill_pictures(view, motions[view.name], [rendered.frames[i] for i in plan[view.name]])
+    return views, _renderer_label(rendered.renderer), rendered.note
+
+
+def _files(data: RunData, name: str) -> list[tuple[str, str]]:
+    files = data.exports.get(name, [])
+    label = {".glb": "GLB", ".bvh": "BVH", ".json": "JSON metadata", ".gltf": "glTF"}
+    out = []
+    for f in files:
+        ext = Path(f).suffix.lower()
+        tag = "stitched preview " + ext[1:].upper() if "preview" in f.lower() else \
+            label.get(ext, ext[1:].upper() or f)
+        out.append((f"{tag} · {f}", f"../clips/{name}/{f}"))
+    return out
+
+
+def _sequences(m: Motion) -> dict[str, np.ndarray]:
+    return {"physics": np.concatenate([m.before, m.physics, m.after]),
+            "crossfade": np.concatenate([m.before, m.crossfade, m.after])}
+
+
+def _plan_shots(motions: dict[str, Motion]) -> tuple[list[str], list[Shot], dict[str, list[int]]]:
+    """Shots per transition: 4 filmstrips (physics/crossfade x side/front), 2 preview clips."""
+    specs, shots, plan = [], [], {}
+    for name, m in motions.items():
+        from pipeline.jobs import spec_to_json
+
+        specs.append(spec_to_json(m.spec))
+        seqs = _sequences(m)
+        pts = np.concatenate([ClipKinematics.of(m.rig, q).body_pos.reshape(-1, 3)
+                              for q in seqs.values()])
+        idx = np.unique(np.round(np.linspace(0, len(m.physics) - 1, FILMSTRIP_FRAMES)).astype(int))
+        idx = np.resize(idx, FILMSTRIP_FRAMES) if len(idx) < FILMSTRIP_FRAMES else idx
+        plan[name] = []
+        for clip_name in ("physics", "crossfade"):
+            frames = getattr(m, clip_name)[np.sort(idx)]
+            for view in VIEWS:
+                cam = frame_view(view, m.heading, pts, *STRIP_SIZE)
+                plan[name].append(len(shots))
+                shots.append(Shot(len(specs) - 1, frames, cam, STRIP_SIZE))
+        cam = frame_view("side", m.heading, pts, *PREVIEW_SIZE)
+        for seq in seqs.values():
+            plan[name].append(len(shots))
+            shots.append(Shot(len(specs) - 1, seq[::PREVIEW_STEP], cam, PREVIEW_SIZE))
+    return specs, shots, plan
+
+
+def _fill_pictures(view: sections.TransitionView, m: Motion, frames: list[np.ndarray]) -> None:
+    view.metrics, view.t_max = m.metrics, m.t_max
+    view.duration, view.n_frames = m.duration, len(m.physics)
+    idx = np.sort(np.resize(np.unique(np.round(np.linspace(0, len(m.physics) - 1,
+                                                           FILMSTRIP_FRAMES)).astype(int)),
+                            FILMSTRIP_FRAMES))
+    times = idx / m.fps
+    labels = [("Physics (best clip)", "side"), ("Crossfade", "side"),
+              ("Physics (best clip)", "front"), ("Crossfade", "front")]
+    for (lab, det), f in zip(labels, [frames[0], frames[2], frames[1], frames[3]]):
+        uri, _ = data_uri(filmstrip(f, times))
+        view.strips.append((lab, f"{det} view", uri))
+    c = len(m.before)
+    span = (c // PREVIEW_STEP, (c + len(m.physics) - 1) // PREVIEW_STEP)
+    anim = preview_frames(frames[4], frames[5], ("Physics", "Crossfade"), span)
+    view.preview, _, view.preview_format = animation_uri(anim, m.fps / PREVIEW_STEP)
+
+
+def _renderer_label(name: str) -> str:
+    return {"mujoco/egl": "MuJoCo offscreen renderer (EGL)",
+            "mujoco/osmesa": "MuJoCo offscreen renderer (OSMesa software OpenGL)",
+            "skeleton": "matplotlib skeleton drawing (no OpenGL available)",
+            "none": "none (no motion to draw)"}.get(name, name)
+
+
+def _document(data: RunData, samplers_html: str, views: list, renderer: str, note: str, *,
+              smoothing: int | None) -> str:
+    h = health_of(data)
+    ok = data.runs[data.runs["status"] == "ok"]
+    best = float(ok["best_fitness"].max()) if len(ok) else float("nan")
+    desc = data.manifest_value("description")
+    header = ('<div class="eyebrow">Transition report</div>'
+              f"<h1>{esc(data.name)}</h1><p class=\"lede\">{esc(desc) or 'Run directory '}"
+              f"<span class=\"muted\"> · {esc(data.root.resolve())}</span></p>"
+              + cards([(str(len(views)), "transitions", False),
+                       (f"{h.runs_ok}/{h.runs_total}", "runs ok", h.runs_failed > 0),
+                       (f"{h.evaluations:,}", "evaluations", False),
+                       (format_duration(h.span_s), "wall time", False),
+                       (num(best, "{:.4f}"), "best fitness", False)]))
+    render_note = (f'<div class="note">Pictures are a matplotlib skeleton drawing because '
+                   f'MuJoCo\'s offscreen renderer was unavailable ({esc(note)}).</div>'
+                   if renderer.startswith("matplotlib") and note else "")
+    body = (f'<section class="part" id="transitions"><h2>Transitions</h2><p class="sub">The '
+            f"best clip of each transition next to the crossfade of the same length a user "
+            f"would otherwise ship. Pictures: {esc(renderer)}.</p>{render_note}"
+            + "".join(sections.transition_card(v) for v in views) + "</section>"
+            '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
+            "Fitness development per schedule step, as in the thesis's figures 10.1-10.7."
+            f"</p>{samplers_html}</section>"
+            '<section class="part" id="health"><h2>Run health</h2>'
+            f"{sections.health_section(h, data.manifest_text, renderer)}</section>")
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    version = esc(data.versions.get("package", "?"))
+    curves_mode = f"smoothed (a = {smoothing})" if smoothing else "raw"
+    footer = (f"Generated {stamp} by transition-pipeline {version} from "
+              f"<code>{esc(data.root.name)}</code> · curves {curves_mode} · pictures: "
+              f"{esc(renderer)}.")
+    nav = [("transitions", "Transitions"), ("samplers", "Sampler comparison"),
+           ("health", "Run health")]
+    return page(f"{data.name} · transition report", header, nav, body, footer)

@@ -1,0 +1,186 @@
+"""The page's sections as HTML: one card per transition, the sampler comparison, run health."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from reports.curves import value_label
+from reports.goalparts import GoalPart, limiting
+from reports.health import Health, format_duration
+from reports.html import cards, esc, num, slug, table
+from reports.metrics import METRIC_ROWS, ClipMetrics
+from reports.style import sampler_color
+from reports.tables import BASELINE, Panel, TableRow
+
+
+@dataclass
+class TransitionView:
+    """Everything a transition card shows (built by ``reports.page``)."""
+
+    name: str
+    row: dict | None
+    parts: list[GoalPart] = field(default_factory=list)
+    goal_svg: str = ""
+    metrics: dict[str, ClipMetrics] = field(default_factory=dict)
+    preview: str = ""  # data URI
+    preview_format: str = ""
+    strips: list[tuple[str, str, str]] = field(default_factory=list)  # (label, detail, uri)
+    files: list[tuple[str, str]] = field(default_factory=list)  # (label, relative href)
+    duration: float = math.nan
+    n_frames: int = 0
+    t_max: float = math.nan
+    error: str = ""
+
+
+def transition_card(v: TransitionView) -> str:
+    anchor = f"t-{slug(v.name)}"
+    title = esc(v.name.replace("-", " → ", 1)) if v.row and v.row.get("source") and \
+        v.name == f"{v.row['source']}-{v.row['target']}" else esc(v.name)
+    if v.row is None:
+        return (f'<article class="transition" id="{anchor}"><div class="thead"><h3>{title}</h3>'
+                '</div><div class="note error">No run of this transition finished ok; see '
+                '<a href="#health">run health</a>.</div></article>')
+    r = v.row
+    pills = [f'<span class="pill key">best f = {num(r["best_fitness"], "{:.4f}")}</span>',
+             f'<span class="pill">{esc(r["schedule"])} · {esc(value_label(r["vary"], r["value"]))}'
+             f' · {esc(r["sampler"])} #{int(r["repeat"])}</span>']
+    if math.isfinite(v.duration):
+        pills.append(f'<span class="pill">{v.duration:.2f} s · {v.n_frames} frames</span>')
+    head = f'<div class="thead"><h3>{title}</h3>{"".join(pills)}</div>'
+    if v.error:
+        body = (f'<div class="note error">The motion could not be rebuilt from this run '
+                f'directory: {esc(v.error)}. Curves and goal parts below still apply.</div>'
+                + _goal_block(v) + _files_block(v))
+        return f'<article class="transition" id="{anchor}">{head}{body}</article>'
+    degenerate = ""
+    if v.n_frames <= 1:
+        degenerate = ('<div class="note">The best trajectory cuts at its first frame: standing '
+                      'still scored best. A larger budget or tighter pose sigmas usually fix '
+                      'this.</div>')
+    left = (f'<figure class="preview"><img src="{v.preview}" alt="animated preview of '
+            f'{esc(v.name)}: physics and crossfade"><figcaption>Left: the physics clip, right: '
+            f'the crossfade, in sync ({esc(v.preview_format)}, looping). Each plays from 0.5 s '
+            'of the source before the leave time to 0.5 s of the target after the enter time; '
+            'the orange part of the bar is the transition.</figcaption></figure>')
+    left += _goal_block(v)
+    right = _metrics_block(v) + _files_block(v)
+    strips = "".join(
+        f'<div class="strip"><p class="label">{esc(lab)} <em>{esc(det)}</em></p>'
+        f'<img src="{uri}" alt="{esc(lab)} filmstrip"></div>' for lab, det, uri in v.strips)
+    return (f'<article class="transition" id="{anchor}">{head}{degenerate}'
+            f'<div class="grid2"><div>{left}</div><div>{right}</div></div>'
+            f'<h4>Filmstrips</h4><div class="strips">{strips}</div></article>')
+
+
+def _metrics_block(v: TransitionView) -> str:
+    phys, cross = v.metrics.get("physics"), v.metrics.get("crossfade")
+    if phys is None or cross is None:
+        return ""
+    rows = []
+    for attr, label, unit, fmt in METRIC_ROWS:
+        a, b = getattr(phys, attr), getattr(cross, attr)
+        ca, cb = _better(a, b)
+        rows.append([f'{esc(label)} <span class="unit">{esc(unit)}</span>',
+                     f'<span class="{ca}">{num(a, fmt)}</span>',
+                     f'<span class="{cb}">{num(b, fmt)}</span>'])
+    note = ('<p class="caption">Lower is better; green marks the better clip. Foot sliding: '
+            'horizontal speed of a foot within 2 cm of the ground (– = no foot contact). '
+            'End-pose error: the physics clip is measured at the cut, before its final 0.2 s '
+            'blend onto the goal pose; the crossfade ends on it by construction. Velocity '
+            'jumps: mean bone velocity change at each seam. Jerk at 30 fps.</p>')
+    return ("<h4>Best clip vs crossfade</h4>"
+            + table(["metric", "physics", "crossfade"], rows, numeric=(1, 2)) + note)
+
+
+def _better(a: float, b: float, tol: float = 1e-9) -> tuple[str, str]:
+    if not (math.isfinite(a) and math.isfinite(b)) or abs(a - b) <= tol * max(1.0, abs(a)):
+        return "", ""
+    return ("better", "worse") if a < b else ("worse", "better")
+
+
+def _goal_block(v: TransitionView) -> str:
+    if not v.parts:
+        return ""
+    worst = limiting(v.parts)
+    line = (f'<p class="limit">Limited most by <b>{esc(worst.label)}</b> '
+            f'(factor {worst.factor:.3f}).</p>' if worst else
+            '<p class="limit">No goal limits this trajectory.</p>')
+    return f'<h4>Goal parts of the best trajectory</h4><div class="goal">{line}{v.goal_svg}</div>'
+
+
+def _files_block(v: TransitionView) -> str:
+    if not v.files:
+        return ('<h4>Files</h4><p class="caption">Not exported yet: '
+                '<code>python -m pipeline export RUN_DIR</code> writes GLB, BVH and a stitched '
+                'preview to <code>clips/' + esc(v.name) + '/</code>.</p>')
+    links = "".join(f'<a href="{esc(href)}">{esc(label)}</a>' for label, href in v.files)
+    return f'<h4>Files</h4><div class="files">{links}</div>'
+
+
+def sampler_panel(title: str, caption: str, svg: str, panels: list[Panel],
+                  tables: list[tuple[list[TableRow], float]]) -> str:
+    samplers = [s.sampler for p in panels for s in p.series]
+    rows, classes = [], []
+    for panel, (trows, target) in zip(panels, tables):
+        best = max((r.final_best for r in trows if math.isfinite(r.final_best)), default=None)
+        for k, r in enumerate(trows):
+            classes.append("group" if k == 0 else "")
+            rows.append(_table_row(panel, r, k == 0, best, target, samplers))
+    head = ["step", "sampler", "runs", "mean final best (IQR)",
+            f"samples to reach {BASELINE}'s final best", "evals/s", "failed"]
+    body = table(head, rows, numeric=(2, 3, 4, 5, 6), row_classes=classes)
+    return (f'<div class="panel"><h3>{esc(title)}</h3><p class="caption">{caption}</p>{svg}'
+            f'{body}</div>')
+
+
+def _table_row(panel: Panel, r: TableRow, first: bool, best, target: float,
+               samplers: list[str]) -> list[str]:
+    step = esc(f"{panel.step}: {value_label(panel.vary, panel.value)}") if first else ""
+    final = num(r.final_best, "{:.4f}")
+    if best is not None and r.final_best == best and len(samplers) > 1:
+        final = f'<span class="better">{final}</span>'
+    band = f' <span class="unit">({num(r.final_q25, "{:.3f}")}–{num(r.final_q75, "{:.3f}")})' \
+           f'</span>' if r.runs_ok > 1 else ""
+    if not math.isfinite(target):
+        reach = '<span class="muted">no baseline</span>'
+    elif r.reach is None:
+        reach = '<span class="notreached">not reached</span>'
+    else:
+        reach = f"{r.reach:,}"
+    sw = f'<span class="swatch" style="background:{sampler_color(r.sampler, samplers)}"></span>'
+    failed = f'<span class="notreached">{r.failed}</span>' if r.failed else "0"
+    return [step, sw + esc(r.sampler), str(r.runs_ok), final + band, reach,
+            num(r.evals_per_s, "{:.1f}"), failed]
+
+
+def health_section(h: Health, manifest_text: str, renderer: str) -> str:
+    items = [(f"{h.runs_ok}/{h.runs_total}", "runs ok", False),
+             (str(h.runs_failed), "runs failed", h.runs_failed > 0),
+             (f"{h.evaluations:,}", "evaluations", False),
+             (f"{sum(h.discarded.values()):,}", "samples discarded", False),
+             (format_duration(h.span_s), "wall time (first start → last finish)", False),
+             (format_duration(h.run_s), "run time, summed", False),
+             (num(h.evals_per_s, "{:.1f}"), "evaluations/s overall", False),
+             (f"{len(h.workers)} / {h.cluster_cpus}", "worker processes / cluster CPUs", False)]
+    out = ['<div class="light">' + cards(items) + "</div>", "<h4>Runs by status</h4>",
+           table(["status", "reason", "runs"],
+                 [[esc(s), esc(r) or '<span class="muted">–</span>', str(n)]
+                  for s, r, n in h.by_reason], numeric=(2,))]
+    if h.discarded:
+        out += ["<h4>Discarded samples</h4>",
+                table(["status", "samples"], [[esc(k), f"{v:,}"] for k, v in
+                                              sorted(h.discarded.items())], numeric=(1,))]
+    if len(h.failed_runs):
+        fr = h.failed_runs.head(100)
+        out += ["<h4>Failed runs</h4>", table(
+            ["transition", "schedule", "step", "sampler", "repeat", "run", "reason"],
+            [[esc(x.transition), esc(x.schedule), str(x.step), esc(x.sampler), str(x.repeat), f"<code>{esc(x.run_id)}</code>", esc(x.reason)]
+             for x in fr.itertuples()])]
+    out += ["<h4>Workers</h4>", '<p class="muted">' + (", ".join(esc(w) for w in h.workers)
+                                                     or "none recorded") + "</p>",
+            "<h4>Versions</h4>", table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions]),
+            f'<p class="caption">Pictures: {esc(renderer)}.</p>',
+            "<h4>Manifest</h4><details><summary>manifest.resolved.toml</summary>"
+            f"<pre>{esc(manifest_text) or 'not found'}</pre></details>"]
+    return "".join(out)

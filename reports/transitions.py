@@ -1,0 +1,138 @@
+"""Per transition: pick its best run, rebuild the best clip and the crossfade, measure both.
+
+The best run of a transition is the one the export chose when ``clips/<transition>/*.json``
+names a ``run_id``; otherwise the ok run with the highest ``best_fitness`` (over every schedule
+step and sampler, as the export does). The best clip is rebuilt from ``best/<run_id>.npy`` and
+the run's ``spec_json``: ``transition_clip`` (cut, resampled at ``FPS``, blended in its last
+0.2 s onto the goal pose). The crossfade (``reports.crossfade``) has the same frames count.
+
+End-pose error: the shipped physics clip ends exactly on the goal pose by construction (the
+final blend), so its end-pose error is measured on the *simulated* pose at the cut, before the
+blend, i.e. how close the physics got; the crossfade ends on the goal pose by construction
+(its value is 0 up to rounding).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reports.crossfade import Placement, crossfade_frames, heading, sample_clamped
+from reports.kinematics import ClipKinematics
+from reports.metrics import ClipMetrics, clip_metrics
+
+FPS = 30.0
+CONTEXT_S = 0.5  # source tail and target head shown around the clip in the preview
+
+
+def best_runs(runs: pd.DataFrame, exports: dict[str, list[str]], root: Path
+              ) -> dict[str, dict | None]:
+    """transition -> its best run's row as a dict (None without an ok run), manifest order."""
+    out: dict[str, dict | None] = {}
+    ok = runs[(runs["status"] == "ok") & (runs["best_path"] != "")]
+    for transition in dict.fromkeys(runs["transition"].astype(str)):
+        g = ok[ok["transition"] == transition]
+        if g.empty:
+            out[transition] = None
+            continue
+        chosen = _exported_run_id(root / "clips" / transition, exports.get(transition, []))
+        pick = g[g["run_id"] == chosen] if chosen else g.iloc[0:0]
+        if pick.empty:
+            pick = g.sort_values(["best_fitness", "run_order"], ascending=[False, True])
+        out[transition] = pick.iloc[0].to_dict()
+    return out
+
+
+def _exported_run_id(folder: Path, files: list[str]) -> str:
+    for name in files:
+        if name.endswith(".json"):
+            try:
+                meta = json.loads((folder / name).read_text())
+            except (OSError, ValueError):
+                continue
+            if isinstance(meta, dict) and isinstance(meta.get("run_id"), str):
+                return meta["run_id"]
+    return ""
+
+
+@dataclass
+class Motion:
+    """The rebuilt motions of a transition's best run, at ``fps`` Hz.
+
+    physics, crossfade: (F, 7 + J) frames of the two clips (same F). before, after: (C, 7 + J)
+    source frames before the leave time and (placed) target frames after the enter time.
+    kin/metrics: per clip name ("physics", "crossfade"). heading: the start heading (rad).
+    """
+
+    rig: object
+    spec: object
+    fps: float
+    physics: np.ndarray
+    crossfade: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
+    heading: float
+    t_max: float
+    kin: dict[str, ClipKinematics] = field(default_factory=dict)
+    metrics: dict[str, ClipMetrics] = field(default_factory=dict)
+
+    @property
+    def duration(self) -> float:
+        return (len(self.physics) - 1) / self.fps
+
+
+def build_motion(root: Path, row: dict, *, fps: float = FPS,
+                 context_s: float = CONTEXT_S) -> Motion:
+    """Rebuild the best clip of ``row`` and its crossfade, with every metric of both."""
+    from pipeline.clips import load_clip
+    from pipeline.jobs import spec_from_json
+    from pipeline.motion import build_problem
+    from pipeline.motion.trajectory import transition_clip
+
+    spec = spec_from_json(row["spec_json"])
+    problem = build_problem(spec)
+    x = np.load(root / row["best_path"], allow_pickle=False)
+    clip = transition_clip(problem, x, fps=fps)
+    rollout = problem.simulate(np.asarray(x, float)[None])[0]
+    result = problem.score(rollout)
+    cut_qpos = rollout.qpos[result.i_max if result.ok else 0]
+    src = load_clip(spec.source.clip, rig=spec.rig, bone_map=dict(spec.source.bone_map) or None)
+    tgt = load_clip(spec.target.clip, rig=spec.rig, bone_map=dict(spec.target.bone_map) or None)
+    goal_q = problem.goal.state.qpos
+    place = Placement.between(tgt.sample(spec.target.at), goal_q)
+    n = clip.n_frames
+    cross = crossfade_frames(src, spec.source.at, tgt, spec.target.at, place, n, fps)
+    c = max(2, int(round(context_s * fps)))
+    before = np.array([sample_clamped(src, spec.source.at - k / fps) for k in range(c, 0, -1)])
+    after = place.apply(np.array([sample_clamped(tgt, spec.target.at + k / fps)
+                                  for k in range(1, c + 1)]))
+    m = Motion(problem.rig, spec, fps, np.asarray(clip.qpos), cross, before, after,
+               heading(problem.start.qpos), float(result.t_max if result.ok else 0.0))
+    _measure(m, cut_qpos, goal_q, src.sample(spec.source.at), place.apply(tgt.sample(spec.target.at)))
+    return m
+
+
+def _measure(m: Motion, cut_qpos: np.ndarray, goal_q: np.ndarray, src_q: np.ndarray,
+             tgt_q: np.ndarray) -> None:
+    """Fill ``m.kin`` and ``m.metrics`` for both clips."""
+    rig = m.rig
+    seams = ClipKinematics.of(rig, np.array([m.before[-1], src_q, tgt_q, m.after[0], goal_q,
+                                             cut_qpos])).body_pos
+    before, after, goal, cut = seams[0:2], seams[2:4], seams[4], seams[5]
+    for name, frames in (("physics", m.physics), ("crossfade", m.crossfade)):
+        kin = ClipKinematics.of(rig, frames)
+        m.kin[name] = kin
+        end = cut if name == "physics" else kin.body_pos[-1]
+        m.metrics[name] = clip_metrics(body_pos=kin.body_pos, foot_points=kin.foot_points,
+                                       lowest_z=kin.lowest_z, fps=m.fps, end_body_pos=end,
+                                       goal_body_pos=goal, before=before, after=after)
+
+
+def describe_failure(exc: BaseException) -> str:
+    """One line for the page when a motion cannot be rebuilt."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {text}"[:300]
