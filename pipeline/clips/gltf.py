@@ -1,7 +1,8 @@
 """glTF 2.0 / GLB import: node TRS animations on a skin, retargeted onto the rig.
 
-``read_gltf`` loads a ``.glb`` or ``.gltf`` file (external ``.bin`` files and data URIs too)
-with ``pygltflib`` and reads accessors with numpy. ``gltf_motion`` samples one animation's
+``read_gltf`` loads a ``.glb`` or ``.gltf`` file (external ``.bin`` files and data URIs too):
+the JSON with the standard library, the buffers with numpy (``pygltflib``'s dataclass decoding
+took seconds per file, so it is used only by the tests, as an independent reader). ``gltf_motion`` samples one animation's
 translation/rotation/scale channels (LINEAR with slerp for rotations, STEP, CUBICSPLINE) at a
 uniform rate (the keys' own rate, e.g. 24 or 30 Hz), evaluates the node hierarchy, and returns
 the world transforms of the skin's joints as a ``SourceMotion``. The rest pose is the skin's
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import base64
 import json
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,46 +35,70 @@ _PATHS = {"translation": 3, "rotation": 4, "scale": 3}
 
 @dataclass(frozen=True, eq=False)
 class GltfDoc:
-    """A loaded glTF: the pygltflib document, its buffers' bytes, and node parents (-1 root)."""
+    """A loaded glTF: its JSON (plain dicts), its buffers' bytes, and node parents (-1: root)."""
 
     path: str
-    gltf: object
+    json: dict
     buffers: tuple[bytes, ...]
     parents: np.ndarray
 
+    def items(self, key: str) -> list[dict]:
+        return self.json.get(key) or []
+
     @property
     def animation_names(self) -> list[str]:
-        return [a.name or f"animation{i}" for i, a in enumerate(self.gltf.animations)]
+        return [a.get("name") or f"animation{i}" for i, a in enumerate(self.items("animations"))]
 
     def node_name(self, i: int) -> str:
-        return self.gltf.nodes[i].name or f"node{i}"
+        return self.items("nodes")[i].get("name") or f"node{i}"
 
 
 def read_gltf(path: str | Path) -> GltfDoc:
     """Load a .glb/.gltf file; ClipError if it is neither glTF 2.0 nor readable."""
-    import pygltflib
-
     path = Path(path)
     try:
-        head = path.read_bytes()[:4096]
+        data = path.read_bytes()
     except OSError as exc:
         raise ClipError(f"cannot read the file: {exc.strerror}", source=str(path)) from None
-    if head[:4] != b"glTF" and not _looks_like_json_gltf(path):
+    doc, blob = _split_glb(data, str(path)) if data[:4] == b"glTF" else (_json(data, path), b"")
+    if not str(doc.get("asset", {}).get("version", "")).startswith("2"):
+        raise ClipError("not a glTF 2.0 file", source=str(path), field="asset.version")
+    nodes = doc.get("nodes") or []
+    parents = np.full(len(nodes), -1)
+    for i, node in enumerate(nodes):
+        for c in node.get("children") or []:
+            parents[c] = i
+    buffers = tuple(_buffer_bytes(b, i, path, blob) for i, b in enumerate(doc.get("buffers") or []))
+    return GltfDoc(str(path), doc, buffers, parents)
+
+
+def _json(data: bytes, path: Path) -> dict:
+    try:
+        doc = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError):
+        doc = None
+    if not isinstance(doc, dict) or "asset" not in doc:
         raise ClipError("neither a GLB (no 'glTF' magic) nor a glTF JSON file", source=str(path),
                         field="file")
-    try:
-        g = pygltflib.GLTF2().load(str(path))
-    except Exception as exc:  # pygltflib raises assorted errors on broken files
-        raise ClipError(f"cannot parse the glTF file: {exc}", source=str(path), field="file") \
-            from None
-    if g is None or not str(g.asset.version).startswith("2"):
-        raise ClipError("not a glTF 2.0 file", source=str(path), field="asset.version")
-    parents = np.full(len(g.nodes), -1)
-    for i, node in enumerate(g.nodes):
-        for c in node.children or []:
-            parents[c] = i
-    buffers = tuple(_buffer_bytes(g, i, path) for i in range(len(g.buffers)))
-    return GltfDoc(str(path), g, buffers, parents)
+    return doc
+
+
+def _split_glb(data: bytes, path: str) -> tuple[dict, bytes]:
+    """The JSON and BIN chunks of a GLB container."""
+    if len(data) < 20:
+        raise ClipError("truncated GLB header", source=path, field="header")
+    _, version, length = struct.unpack_from("<4sII", data, 0)
+    if version != 2:
+        raise ClipError(f"GLB container version {version}, expected 2", source=path,
+                        field="header")
+    chunks, pos = {}, 12
+    while pos + 8 <= min(length, len(data)):
+        size, kind = struct.unpack_from("<I4s", data, pos)
+        chunks.setdefault(kind, data[pos + 8:pos + 8 + size])
+        pos += 8 + size + (-size % 4)
+    if b"JSON" not in chunks:
+        raise ClipError("GLB without a JSON chunk", source=path, field="chunks")
+    return _json(chunks[b"JSON"], Path(path)), chunks.get(b"BIN\0", b"")
 
 
 def _looks_like_json_gltf(path: Path) -> bool:
@@ -99,10 +125,10 @@ def clip_file_kind(path: str | Path) -> str:
                     "not glTF JSON)", source=str(path), field="file")
 
 
-def _buffer_bytes(g, i: int, path: Path) -> bytes:
-    uri = g.buffers[i].uri
+def _buffer_bytes(buffer: dict, i: int, path: Path, blob: bytes) -> bytes:
+    uri = buffer.get("uri")
     if not uri:
-        return g.binary_blob() or b""
+        return blob
     if uri.startswith("data:"):
         return base64.b64decode(uri.split(",", 1)[1])
     try:
@@ -114,26 +140,29 @@ def _buffer_bytes(g, i: int, path: Path) -> bytes:
 
 def read_accessor(doc: GltfDoc, index: int) -> np.ndarray:
     """Accessor ``index`` as float64 (count, width); normalized integers mapped to [-1, 1]."""
-    acc = doc.gltf.accessors[index]
     where = f"accessors[{index}]"
-    if acc.sparse is not None:
-        raise ClipError("sparse accessors are not supported", source=doc.path, field=where)
-    dtype = np.dtype(_COMPONENT[acc.componentType]).newbyteorder("<")
-    width = _WIDTH[acc.type]
-    if acc.bufferView is None:
-        return np.zeros((acc.count, width))
-    view = doc.gltf.bufferViews[acc.bufferView]
-    data = doc.buffers[view.buffer]
-    start = (view.byteOffset or 0) + (acc.byteOffset or 0)
-    stride = view.byteStride or dtype.itemsize * width
     try:
-        raw = np.ndarray((acc.count, width), dtype=dtype, buffer=data, offset=start,
+        acc = doc.items("accessors")[index]
+        dtype = np.dtype(_COMPONENT[acc["componentType"]]).newbyteorder("<")
+        width, count = _WIDTH[acc["type"]], int(acc["count"])
+    except (IndexError, KeyError, TypeError):
+        raise ClipError("missing or malformed accessor", source=doc.path, field=where) from None
+    if "sparse" in acc:
+        raise ClipError("sparse accessors are not supported", source=doc.path, field=where)
+    if acc.get("bufferView") is None:
+        return np.zeros((count, width))
+    view = doc.items("bufferViews")[acc["bufferView"]]
+    data = doc.buffers[view["buffer"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    stride = view.get("byteStride") or dtype.itemsize * width
+    try:
+        raw = np.ndarray((count, width), dtype=dtype, buffer=data, offset=start,
                          strides=(stride, dtype.itemsize))
     except (TypeError, ValueError):
         raise ClipError("accessor reaches past the end of its buffer", source=doc.path,
                         field=where) from None
     out = raw.astype(float)
-    if acc.normalized and dtype.kind in "iu":
+    if acc.get("normalized") and dtype.kind in "iu":
         info = np.iinfo(dtype)
         out = np.maximum(out / info.max, -1.0)
     return out
@@ -141,15 +170,16 @@ def read_accessor(doc: GltfDoc, index: int) -> np.ndarray:
 
 def _default_locals(doc: GltfDoc) -> np.ndarray:
     """(N, 10) default local TRS: translation (3), rotation (4, x y z w), scale (3)."""
-    out = np.zeros((len(doc.gltf.nodes), 10))
-    for i, n in enumerate(doc.gltf.nodes):
-        if n.matrix:
-            m = np.array(n.matrix, dtype=float).reshape(4, 4).T
+    nodes = doc.items("nodes")
+    out = np.zeros((len(nodes), 10))
+    for i, n in enumerate(nodes):
+        if "matrix" in n:
+            m = np.array(n["matrix"], dtype=float).reshape(4, 4).T
             s = np.linalg.norm(m[:3, :3], axis=0)
             out[i] = [*m[:3, 3], *Rotation.from_matrix(m[:3, :3] / s).as_quat(), *s]
         else:
-            out[i] = [*(n.translation or [0, 0, 0]), *(n.rotation or [0, 0, 0, 1]),
-                      *(n.scale or [1, 1, 1])]
+            out[i] = [*n.get("translation", [0, 0, 0]), *n.get("rotation", [0, 0, 0, 1]),
+                      *n.get("scale", [1, 1, 1])]
     return out
 
 
@@ -238,19 +268,20 @@ def pick_animation(doc: GltfDoc, name: str | None) -> int:
 
 def _channels(doc: GltfDoc, a: int) -> list[tuple[int, str, np.ndarray, np.ndarray, str]]:
     """(node, path, times, values, interpolation) of animation ``a``'s TRS channels."""
-    anim = doc.gltf.animations[a]
+    anim = doc.items("animations")[a]
     out = []
-    for c in anim.channels:
-        path = c.target.path
-        if path not in _PATHS or c.target.node is None:
+    for c in anim.get("channels") or []:
+        target = c.get("target", {})
+        path, node = target.get("path"), target.get("node")
+        if path not in _PATHS or node is None:
             continue  # morph weights, or an extension's target
-        s = anim.samplers[c.sampler]
-        times = read_accessor(doc, s.input)[:, 0]
-        values = read_accessor(doc, s.output)
+        s = anim["samplers"][c["sampler"]]
+        times = read_accessor(doc, s["input"])[:, 0]
+        values = read_accessor(doc, s["output"])
         if values.shape[1] != _PATHS[path]:
             raise ClipError(f"{path} output has {values.shape[1]} components", source=doc.path,
-                            field=f"animations[{a}].samplers[{c.sampler}]")
-        out.append((c.target.node, path, times, values, s.interpolation or "LINEAR"))
+                            field=f"animations[{a}].samplers[{c['sampler']}]")
+        out.append((node, path, times, values, s.get("interpolation", "LINEAR")))
     return out
 
 
@@ -268,23 +299,22 @@ def key_rate(times: list[np.ndarray]) -> float:
 def _joints(doc: GltfDoc) -> tuple[list[int], int | None]:
     """The joint nodes (the skin used by a mesh node, else the first, else every node) and
     the skin index."""
-    g = doc.gltf
-    if not g.skins:
-        return list(range(len(g.nodes))), None
-    used = [n.skin for n in g.nodes if n.skin is not None]
+    skins, nodes = doc.items("skins"), doc.items("nodes")
+    if not skins:
+        return list(range(len(nodes))), None
+    used = [n["skin"] for n in nodes if n.get("skin") is not None]
     skin = used[0] if used else 0
-    return list(g.skins[skin].joints), skin
+    return list(skins[skin]["joints"]), skin
 
 
 def _rest(doc: GltfDoc, joints: list[int], skin: int | None, default_world: np.ndarray
           ) -> np.ndarray:
     """(J, 4, 4) rest world matrices: the bind pose when the skin has inverse bind matrices."""
-    g = doc.gltf
-    if skin is None or g.skins[skin].inverseBindMatrices is None:
+    if skin is None or doc.items("skins")[skin].get("inverseBindMatrices") is None:
         return default_world[joints]
-    ibm = read_accessor(doc, g.skins[skin].inverseBindMatrices).reshape(-1, 4, 4)
+    ibm = read_accessor(doc, doc.items("skins")[skin]["inverseBindMatrices"]).reshape(-1, 4, 4)
     ibm = ibm.transpose(0, 2, 1)  # column-major storage
-    mesh_nodes = [i for i, n in enumerate(g.nodes) if n.skin == skin]
+    mesh_nodes = [i for i, n in enumerate(doc.items("nodes")) if n.get("skin") == skin]
     place = default_world[mesh_nodes[0]] if mesh_nodes else np.eye(4)
     return place @ np.linalg.inv(ibm)
 
@@ -323,7 +353,7 @@ def gltf_motion(doc: GltfDoc, animation: str | None = None) -> SourceMotion:
     pos_of = {j: k for k, j in enumerate(joints)}
     parents = tuple(_joint_parent(doc, j, pos_of) for j in joints)
     info = {"animation": doc.animation_names[a], "animations": doc.animation_names,
-            "skin": skin, "nodes": len(doc.gltf.nodes)}
+            "skin": skin, "nodes": len(doc.items("nodes"))}
     return SourceMotion(tuple(names), parents, rest_pos, rest_rot, pos, rot, fps, doc.path,
                         "gltf", 1.0, info)
 
