@@ -115,7 +115,7 @@ class KDTreeSampler(Sampler):
         return self.config.batch_size
 
     def _tell(self, X: np.ndarray, f: np.ndarray, kinds: list[str]) -> None:
-        self._buf_X.extend(X)
+        self._buf_X.extend(X.copy())  # the caller may reuse its array before the flush
         self._buf_f.extend(f.tolist())
         if self._told == self._block_end:  # the batch is complete: the tree takes it in
             self._flush()
