@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 from pathlib import Path
 
@@ -98,24 +97,24 @@ def default_out(name: str, scale: float) -> Path:
 
 
 def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> None:
-    """Export clips and render the report when those packages are installed."""
-    steps = [("pipeline.export", ("export_run", "export_run_dir"), args.no_export, "clips"),
-             ("reports", ("render_report", "render", "build_report"), args.no_report, "report")]
-    for module, names, skip, what in steps:
+    """Export clips (``pipeline.export.export_run``) and render the report
+    (``reports.render_report``) when those packages are installed; their failure is reported
+    but does not change the exit code (the runs are safe on disk and can be re-exported)."""
+    steps = [("pipeline.export", "export_run", args.no_export, "clips"),
+             ("reports", "render_report", args.no_report, "report")]
+    for module, name, skip, what in steps:
         if skip:
             continue
         try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        fn = next((getattr(mod, n) for n in names if callable(getattr(mod, n, None))), None)
-        if fn is None:
+            fn = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError):
             continue
         try:
             fn(run_dir)
-            console.print(f"{what}: written under {run_dir}")
-        except Exception as exc:  # the runs are safe on disk; say what failed and go on
-            console.print(f"[yellow]{what} failed: {type(exc).__name__}: {exc}[/]")
+            console.print(f"{what}: written under {run_dir}", highlight=False)
+        except Exception as exc:  # noqa: BLE001 - reported, runs stay valid
+            console.print(f"{what} failed: {type(exc).__name__}: {exc}", markup=False,
+                          highlight=False)
 
 
 def run(args: argparse.Namespace) -> int:
