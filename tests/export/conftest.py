@@ -1,0 +1,91 @@
+"""Fixtures for the export tests: a small run directory built in this process (no Ray), the
+glTF-Validator (skipped with a reason when ``npm ci --prefix tools/gltf-validator`` has not
+run), and the real data folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+
+RUN_MANIFEST = """
+name = "export-test"
+seed = 3
+[defaults]
+samples = 12
+random_samples = 4
+batch_size = 6
+control_points = 2
+[states.stand]
+clip = "stand"
+at = 1.0
+[states.crouch]
+clip = "crouch"
+at = 0.5
+[[transitions]]
+from = "stand"
+to = "crouch"
+footsteps = 1
+[[transitions]]
+from = "crouch"
+to = "stand"
+heading = 45.0
+root_offset = [0.2, 0.1]
+"""
+
+
+def build_run_dir(manifest_path: Path, out: Path) -> Path:
+    """Run every job of the manifest in this process and store it like the Ray driver does."""
+    import pipeline
+    from pipeline.jobs import expand
+    from pipeline.manifest import fingerprint, load_manifest
+    from pipeline.runner import resolved_text, versions
+    from pipeline.runner.records import run_row
+    from pipeline.runner.worker import execute_run
+    from pipeline.store import RunStore
+
+    manifest = load_manifest(manifest_path)
+    fp = fingerprint(manifest, pipeline.__version__)
+    store = RunStore(out)
+    store.prepare(fp, resolved_text(manifest, fp), {"manifest": manifest.name, **versions()})
+    for chain in expand(manifest):
+        state = None
+        for job in chain.runs:
+            result, state = execute_run(job, state)
+            assert result.status == "ok", result.reason
+            best = store.write_best(job.run_id, result.best_x)
+            store.record_run(run_row(job, result, best_path=best, checkpoint_path="",
+                                     cluster_cpus=1))
+    return out
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory) -> Path:
+    """A finished two-transition run directory (stand -> crouch, crouch -> stand turned 45
+    degrees), not yet exported."""
+    root = tmp_path_factory.mktemp("export-run")
+    (root / "m.toml").write_text(RUN_MANIFEST)
+    return build_run_dir(root / "m.toml", root / "run")
+
+
+@pytest.fixture(scope="session")
+def exported(run_dir):
+    """``export_run`` over ``run_dir`` (both formats, 30 Hz)."""
+    from pipeline.export import export_run
+
+    calls = []
+    summary = export_run(run_dir, progress_fn=lambda *a: calls.append(a))
+    return summary, calls
+
+
+@pytest.fixture(scope="session")
+def validator():
+    """Validate GLB files with the Khronos glTF-Validator; returns the reports."""
+    from pipeline.export.validate import check_gltf, validator_missing
+
+    reason = validator_missing()
+    if reason:
+        pytest.skip(f"glTF-Validator not installed: {reason}")
+    return check_gltf

@@ -1,0 +1,129 @@
+"""``export_run`` and the ``export`` / ``clip-info`` commands on a small in-process run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import pipeline
+from pipeline.cli import main
+from pipeline.clips import Kinematics
+from pipeline.clips.bvh import load_bvh_clip
+from pipeline.clips.gltf import load_gltf_clip
+from pipeline.export import export_run
+from pipeline.export.preview import clamp_to_limits
+from pipeline.jobs import spec_from_json
+from pipeline.motion import build_problem
+from pipeline.motion.trajectory import transition_clip
+from pipeline.rig import load_rig
+from pipeline.store import load_runs
+
+from .conftest import DATA
+
+RIG = load_rig("humanoid30")
+FILES = {"transition.glb", "transition.bvh", "preview.glb", "preview.bvh", "transition.json"}
+
+
+def test_writes_every_transition(exported, run_dir):
+    summary, calls = exported
+    assert [e.transition for e in summary.exported] == ["stand-crouch", "crouch-stand"]
+    assert calls == [(1, 2, "stand-crouch"), (2, 2, "crouch-stand")]
+    for e in summary.exported:
+        assert e.folder == run_dir / "clips" / e.transition
+        assert set(e.files) == FILES and all(p.is_file() for p in e.files.values())
+
+
+def test_sidecar(exported, run_dir):
+    runs = load_runs(run_dir).set_index("transition")
+    meta = json.loads((run_dir / "clips" / "crouch-stand" / "transition.json").read_text())
+    row = runs.loc["crouch-stand"]
+    assert meta["package_version"] == pipeline.__version__
+    assert meta["source"] == {"state": "crouch", "clip": "crouch", "leave_time": 0.5}
+    assert meta["target"] == {"state": "stand", "clip": "stand", "enter_time": 1.0}
+    assert meta["heading_deg"] == 45.0 and meta["root_offset"] == {"forward": 0.2, "left": 0.1}
+    assert meta["fitness"] == pytest.approx(row.best_fitness)
+    assert meta["fitness_replayed"] == pytest.approx(row.best_fitness, rel=1e-9)
+    assert set(meta["goal_parts"]) == {"f_E", "mu_P", "mu_R", "mu_V", "mu_J", "mu_D", "i_max",
+                                       "t_max"}
+    assert meta["sampler"] == row.sampler and meta["seed"] == row.seed
+    assert meta["run_id"] == row.run_id
+    assert meta["clip"]["fps"] == 30.0 and meta["frames"]["bvh_units_per_metre"] == 100.0
+    assert set(meta["files"]) == FILES - {"transition.json"}
+
+
+def problem_and_clip(run_dir, transition):
+    row = load_runs(run_dir).set_index("transition").loc[transition]
+    problem = build_problem(spec_from_json(row.spec_json))
+    x = np.load(run_dir / row.best_path)
+    return problem, clamp_to_limits(transition_clip(problem, x, fps=30.0))[0]
+
+
+@pytest.mark.parametrize("transition", ["stand-crouch", "crouch-stand"])
+def test_exported_transition_round_trips_and_ends_on_the_goal(exported, run_dir, transition):
+    problem, clip = problem_and_clip(run_dir, transition)
+    folder = run_dir / "clips" / transition
+    kin = Kinematics(RIG)
+    for back in (load_gltf_clip(folder / "transition.glb"),
+                 load_bvh_clip(folder / "transition.bvh")):
+        assert back.n_frames == clip.n_frames and back.fps == 30.0
+        assert np.abs(back.qpos[:, 7:] - clip.qpos[:, 7:]).max() < 1e-4
+        err = max(np.abs(kin.body_pos(a) - kin.body_pos(b)).max()
+                  for a, b in zip(back.qpos, clip.qpos))
+        assert err < 1e-4
+        goal = problem.goal.state.qpos
+        np.testing.assert_allclose(back.qpos[-1, :3], goal[:3], atol=1e-4)
+        np.testing.assert_allclose(back.qpos[-1, 7:], goal[7:], atol=1e-4)
+
+
+def test_preview_is_source_tail_transition_target_head(exported, run_dir):
+    problem, clip = problem_and_clip(run_dir, "crouch-stand")
+    preview = load_bvh_clip(run_dir / "clips" / "crouch-stand" / "preview.bvh")
+    meta = json.loads((run_dir / "clips" / "crouch-stand" / "transition.json").read_text())
+    seg = meta["preview"]
+    assert seg["source_tail_s"] == pytest.approx(0.5) and seg["target_head_s"] == pytest.approx(1.0)
+    n_tail = round(seg["source_tail_s"] * 30)
+    assert preview.n_frames == n_tail + clip.n_frames + round(seg["target_head_s"] * 30)
+    middle = preview.qpos[n_tail:n_tail + clip.n_frames]
+    np.testing.assert_allclose(middle[:, 7:], clip.qpos[:, 7:], atol=1e-4)
+    join = n_tail + clip.n_frames
+    step = np.abs(preview.qpos[join, :3] - preview.qpos[join - 1, :3]).max()
+    assert step < 0.05, "no jump where the target head joins (placed by the goal transform)"
+    assert np.abs(np.diff(preview.qpos[join:, :3], axis=0)).max() < 0.05
+
+
+def test_export_command(exported, run_dir, capsys):
+    assert main(["export", str(run_dir), "--format", "bvh", "--fps", "24"]) == 0
+    out = capsys.readouterr().out
+    assert "stand-crouch: fitness" in out and "crouch-stand" in out
+    meta = json.loads((run_dir / "clips" / "stand-crouch" / "transition.json").read_text())
+    assert meta["clip"]["fps"] == 24.0
+    assert main(["export", str(run_dir)]) == 0  # back to the session's files
+
+
+def test_export_command_errors(tmp_path, capsys):
+    assert main(["export", str(tmp_path)]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+
+
+def test_export_command_validates(exported, run_dir, validator, capsys):
+    assert main(["export", str(run_dir), "--validate"]) == 0
+    assert "0 errors, 0 warnings" in capsys.readouterr().out
+
+
+def test_clip_info_command(capsys):
+    assert main(["clip-info", str(DATA / "bvh" / "cmu_walk.bvh")]) == 0
+    out = capsys.readouterr().out
+    for text in ("31 joints, 7 end sites", "120 Hz", "15/15 rig bones (cmu map)",
+                 "LeftUpperLeg   <- LeftUpLeg", "LeftUpperArm_updown", "first frame dropped"):
+        assert text in out
+    robot = str(DATA / "gltf" / "RobotExpressive.glb")
+    assert main(["clip-info", robot + "#Idle", "--no-tree"]) == 1  # no bone map
+    out = capsys.readouterr().out
+    assert "[Idle]" in out and "mapping     none" in out
+    assert main(["clip-info", robot + "#Idle", "--bone-map", "robot-expressive", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["retarget"]["coverage"] == "15/15 rig bones" and info["fps"] == 24.0
+    assert main(["clip-info", robot + "#Nope"]) == 2
+    assert "the file's animations: Dance" in capsys.readouterr().err
