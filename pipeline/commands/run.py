@@ -56,7 +56,6 @@ class ProgressView:
                 TextColumn("ETA {task.fields[eta]}"), TimeElapsedColumn(),
                 console=self.console, transient=False)
             self._bar.__enter__()
-            self._task = self._bar.add_task("runs", total=None, evals="", rate="-", eta="-")
         return self
 
     def __exit__(self, *exc) -> None:
@@ -71,6 +70,8 @@ class ProgressView:
         rate, eta = f"{p.evals_per_s:.1f}", format_duration(p.eta_s)
         evals = f"{p.evals_done:,}/{p.evals_total:,} evals"
         if self._bar is not None:
+            if self._task is None:  # created on the first snapshot: elapsed excludes Ray start
+                self._task = self._bar.add_task("runs", total=p.runs_total)
             self._bar.update(self._task, completed=p.runs_done, total=p.runs_total,
                              evals=evals, rate=rate, eta=eta)
         elif p.elapsed_s - self._last_plain >= self.PLAIN_EVERY_S or \
