@@ -1,0 +1,85 @@
+"""End to end on the real test data: `run` (embedded Ray, tiny budget) for transitions between
+states taken from RobotExpressive (Idle -> Sitting, via a user bone map in the manifest) and
+the CMU walk (-> the built-in crouch); `run` exports at the end; the GLBs validate and the
+BVHs read back."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pipeline.cli import main
+from pipeline.clips.bonemaps import ROBOT_EXPRESSIVE
+from pipeline.clips.bvh import load_bvh_clip
+
+from .conftest import DATA
+
+
+def manifest_text() -> str:
+    robot = (DATA / "gltf" / "RobotExpressive.glb").resolve()
+    walk = (DATA / "bvh" / "cmu_walk.bvh").resolve()
+    bone_map = ", ".join(f'{k} = "{v}"' for k, v in ROBOT_EXPRESSIVE.items())
+    return f"""
+name = "real-data"
+seed = 11
+[defaults]
+samples = 8
+random_samples = 2
+batch_size = 8
+control_points = 2
+[states.robot_idle]
+clip = "{robot}#Idle"
+at = 1.0
+bone_map = {{ {bone_map} }}
+[states.robot_sit]
+clip = "{robot}#Sitting"
+at = 0.4
+bone_map = {{ {bone_map} }}
+[states.cmu_walk]
+clip = "{walk}"
+at = 1.0
+[states.crouch]
+clip = "crouch"
+[[transitions]]
+from = "robot_idle"
+to = "robot_sit"
+[[transitions]]
+from = "cmu_walk"
+to = "crouch"
+"""
+
+
+@pytest.fixture(scope="module")
+def real_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("real")
+    (root / "real.toml").write_text(manifest_text())
+    out = root / "run"
+    code = main(["run", str(root / "real.toml"), "--out", str(out), "--workers", "2",
+                 "--no-report"])
+    assert code == 0
+    return out
+
+
+TRANSITIONS = ["robot_idle-robot_sit", "cmu_walk-crouch"]
+
+
+def test_run_exports_every_transition(real_run):
+    for name in TRANSITIONS:
+        folder = real_run / "clips" / name
+        meta = json.loads((folder / "transition.json").read_text())
+        assert meta["transition"] == name and meta["fitness"] is not None
+        for kind in ("transition", "preview"):
+            clip = load_bvh_clip(folder / f"{kind}.bvh")
+            assert clip.notes["retarget"]["same_skeleton"] and clip.n_frames >= 1
+            assert np.all(np.isfinite(clip.qpos))
+    robot = json.loads((real_run / "clips" / TRANSITIONS[0] / "transition.json").read_text())
+    assert robot["source"]["clip"].endswith("RobotExpressive.glb#Idle")
+
+
+def test_real_data_glbs_validate(real_run, validator):
+    files = [real_run / "clips" / n / f"{k}.glb" for n in TRANSITIONS
+             for k in ("transition", "preview")]
+    for report in validator(files):
+        assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
