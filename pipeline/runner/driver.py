@@ -99,23 +99,22 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                               runs_done=summary.runs_skipped,
                               evals_done=sum(r.settings.samples for r in all_runs
                                              if r.run_id not in todo))
+    report = progress_fn or (lambda p: None)
     pending: dict = {}
     try:
-        if progress_fn:
-            progress_fn(tracker.snapshot())
+        report(tracker.snapshot())
         pending = {s.out_ref: s for s in _submit(items, factory)}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=TICK_S)
             for ref in ready:
                 sub = pending.pop(ref)
-                out, state = _collect(sub)
-                _record(store, sub.item.job, out, state, cluster_cpus=cluster_cpus,
+                job, (out, state) = sub.item.job, _collect(sub)
+                _record(store, job, out, state, cluster_cpus=cluster_cpus,
                         keep_checkpoints=keep_checkpoints)
-                _count(summary, tracker, sub.item.job, out)
-                if progress_fn:
-                    progress_fn(tracker.snapshot(_describe(sub.item.job, out)))
-            if not ready and progress_fn:
-                progress_fn(tracker.snapshot())
+                _count(summary, tracker, job, out)
+                report(tracker.snapshot(_describe(job, out)))
+            if not ready:
+                report(tracker.snapshot())
     except KeyboardInterrupt:
         summary.interrupted = True
         _cancel(pending)
