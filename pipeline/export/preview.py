@@ -26,8 +26,8 @@ def clamp_to_limits(clip: Clip) -> tuple[Clip, dict[str, float]]:
     q = clip.qpos.copy()
     over = np.maximum(q[:, 7:] - hi, 0) + np.maximum(lo - q[:, 7:], 0)
     q[:, 7:] = np.clip(q[:, 7:], lo, hi)
-    report = {rig.joint_names[j]: round(float(np.degrees(over[:, j].max())), 4)
-              for j in range(rig.n_joints) if over[:, j].max() > 0}
+    report = {rig.joint_names[j]: float(f"{np.degrees(over[:, j].max()):.3g}")
+              for j in range(rig.n_joints) if over[:, j].max() > 1e-9}
     return Clip(clip.name, clip.rig, clip.fps, q, clip.source, dict(clip.notes)), report
 
 
