@@ -110,18 +110,23 @@ def slug(text: str) -> str:
 
 
 def table(headers: Sequence[str], rows: Iterable[Sequence[str]], *,
-          numeric: Sequence[int] = (), row_classes: Sequence[str] | None = None) -> str:
+          numeric: Sequence[int] = (), row_classes: Sequence[str] | None = None,
+          row_attrs: Sequence[dict[str, object]] | None = None, cls: str = "") -> str:
     """A ``<table>``; cells are HTML already (escape before); ``numeric`` column indices align
-    right."""
+    right; ``row_attrs`` adds ``data-<key>`` attributes per row (machine-readable values)."""
     head = "".join(f'<th class="num">{h}</th>' if i in numeric else f"<th>{h}</th>"
                    for i, h in enumerate(headers))
     body = []
     for k, row in enumerate(rows):
-        cls = f' class="{row_classes[k]}"' if row_classes and row_classes[k] else ""
+        attrs = f' class="{row_classes[k]}"' if row_classes and row_classes[k] else ""
+        if row_attrs:
+            attrs += "".join(f' data-{key}="{esc(v)}"' for key, v in row_attrs[k].items())
         cells = "".join(f'<td class="num">{c}</td>' if i in numeric else f"<td>{c}</td>"
                         for i, c in enumerate(row))
-        body.append(f"<tr{cls}>{cells}</tr>")
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+        body.append(f"<tr{attrs}>{cells}</tr>")
+    klass = f' class="{esc(cls)}"' if cls else ""
+    return (f"<table{klass}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody>"
+            "</table>")
 
 
 def cards(items: Sequence[tuple[str, str, bool]]) -> str:

@@ -165,11 +165,11 @@ def _fill_pictures(view: sections.TransitionView, m: Motion, frames: list[np.nda
                                                            FILMSTRIP_FRAMES)).astype(int)),
                             FILMSTRIP_FRAMES))
     times = idx / m.fps
-    labels = [("Physics (best clip)", "side"), ("Crossfade", "side"),
-              ("Physics (best clip)", "front"), ("Crossfade", "front")]
-    for (lab, det), f in zip(labels, [frames[0], frames[2], frames[1], frames[3]]):
+    labels = [("physics", "Physics (best clip)", "side"), ("crossfade", "Crossfade", "side"),
+              ("physics", "Physics (best clip)", "front"), ("crossfade", "Crossfade", "front")]
+    for (clip, lab, det), f in zip(labels, [frames[0], frames[2], frames[1], frames[3]]):
         uri, _ = data_uri(filmstrip(f, times))
-        view.strips.append((lab, f"{det} view", uri))
+        view.strips.append((clip, lab, det, uri))
     c = len(m.before)
     span = (c // PREVIEW_STEP, (c + len(m.physics) - 1) // PREVIEW_STEP)
     anim = preview_frames(frames[4], frames[5], ("Physics", "Crossfade"), span)

@@ -25,7 +25,7 @@ class TransitionView:
     metrics: dict[str, ClipMetrics] = field(default_factory=dict)
     preview: str = ""  # data URI
     preview_format: str = ""
-    strips: list[tuple[str, str, str]] = field(default_factory=list)  # (label, detail, uri)
+    strips: list[tuple[str, str, str, str]] = field(default_factory=list)  # clip, label, view, uri
     files: list[tuple[str, str]] = field(default_factory=list)  # (label, relative href)
     duration: float = math.nan
     n_frames: int = 0
@@ -58,7 +58,8 @@ def transition_card(v: TransitionView) -> str:
         degenerate = ('<div class="note">The best trajectory cuts at its first frame: standing '
                       'still scored best. A larger budget or tighter pose sigmas usually fix '
                       'this.</div>')
-    left = (f'<figure class="preview"><img src="{v.preview}" alt="animated preview of '
+    left = (f'<figure class="preview"><img data-kind="preview" src="{v.preview}" '
+            f'alt="animated preview of '
             f'{esc(v.name)}: physics and crossfade"><figcaption>Left: the physics clip, right: '
             f'the crossfade, in sync ({esc(v.preview_format)}, looping). Each plays from 0.5 s '
             'of the source before the leave time to 0.5 s of the target after the enter time; '
@@ -66,9 +67,12 @@ def transition_card(v: TransitionView) -> str:
     left += _goal_block(v)
     right = _metrics_block(v) + _files_block(v)
     strips = "".join(
-        f'<div class="strip"><p class="label">{esc(lab)} <em>{esc(det)}</em></p>'
-        f'<img src="{uri}" alt="{esc(lab)} filmstrip"></div>' for lab, det, uri in v.strips)
-    return (f'<article class="transition" id="{anchor}">{head}{degenerate}'
+        f'<div class="strip"><p class="label">{esc(lab)} <em>{esc(det)} view</em></p>'
+        f'<img data-kind="filmstrip" data-clip="{esc(clip)}" data-view="{esc(det)}" '
+        f'src="{uri}" alt="{esc(lab)} filmstrip, {esc(det)} view"></div>'
+        for clip, lab, det, uri in v.strips)
+    return (f'<article class="transition" id="{anchor}" data-transition="{esc(v.name)}">'
+            f'{head}{degenerate}'
             f'<div class="grid2"><div>{left}</div><div>{right}</div></div>'
             f'<h4>Filmstrips</h4><div class="strips">{strips}</div></article>')
 
@@ -77,20 +81,22 @@ def _metrics_block(v: TransitionView) -> str:
     phys, cross = v.metrics.get("physics"), v.metrics.get("crossfade")
     if phys is None or cross is None:
         return ""
-    rows = []
+    rows, attrs = [], []
     for attr, label, unit, fmt in METRIC_ROWS:
         a, b = getattr(phys, attr), getattr(cross, attr)
         ca, cb = _better(a, b)
         rows.append([f'{esc(label)} <span class="unit">{esc(unit)}</span>',
                      f'<span class="{ca}">{num(a, fmt)}</span>',
                      f'<span class="{cb}">{num(b, fmt)}</span>'])
+        attrs.append({"metric": attr, "physics": repr(float(a)), "crossfade": repr(float(b))})
     note = ('<p class="caption">Lower is better; green marks the better clip. Foot sliding: '
             'horizontal speed of a foot within 2 cm of the ground (– = no foot contact). '
             'End-pose error: the physics clip is measured at the cut, before its final 0.2 s '
             'blend onto the goal pose; the crossfade ends on it by construction. Velocity '
             'jumps: mean bone velocity change at each seam. Jerk at 30 fps.</p>')
     return ("<h4>Best clip vs crossfade</h4>"
-            + table(["metric", "physics", "crossfade"], rows, numeric=(1, 2)) + note)
+            + table(["metric", "physics", "crossfade"], rows, numeric=(1, 2), row_attrs=attrs,
+                    cls="metrics-table") + note)
 
 
 def _better(a: float, b: float, tol: float = 1e-9) -> tuple[str, str]:
@@ -106,7 +112,9 @@ def _goal_block(v: TransitionView) -> str:
     line = (f'<p class="limit">Limited most by <b>{esc(worst.label)}</b> '
             f'(factor {worst.factor:.3f}).</p>' if worst else
             '<p class="limit">No goal limits this trajectory.</p>')
-    return f'<h4>Goal parts of the best trajectory</h4><div class="goal">{line}{v.goal_svg}</div>'
+    key = worst.key if worst else ""
+    return (f'<h4>Goal parts of the best trajectory</h4><div class="goal" data-kind="goal-parts" '
+            f'data-limiting="{key}">{line}{v.goal_svg}</div>')
 
 
 def _files_block(v: TransitionView) -> str:
@@ -121,17 +129,24 @@ def _files_block(v: TransitionView) -> str:
 def sampler_panel(title: str, caption: str, svg: str, panels: list[Panel],
                   tables: list[tuple[list[TableRow], float]]) -> str:
     samplers = [s.sampler for p in panels for s in p.series]
-    rows, classes = [], []
+    rows, classes, attrs = [], [], []
     for panel, (trows, target) in zip(panels, tables):
         best = max((r.final_best for r in trows if math.isfinite(r.final_best)), default=None)
         for k, r in enumerate(trows):
             classes.append("group" if k == 0 else "")
             rows.append(_table_row(panel, r, k == 0, best, target, samplers))
+            attrs.append({"step": panel.step, "sampler": r.sampler, "runs": r.runs_ok,
+                          "final": repr(r.final_best), "reach": "" if r.reach is None else r.reach,
+                          "evals-per-s": repr(r.evals_per_s), "failed": r.failed})
     head = ["step", "sampler", "runs", "mean final best (IQR)",
             f"samples to reach {BASELINE}'s final best", "evals/s", "failed"]
-    body = table(head, rows, numeric=(2, 3, 4, 5, 6), row_classes=classes)
-    return (f'<div class="panel"><h3>{esc(title)}</h3><p class="caption">{caption}</p>{svg}'
-            f'{body}</div>')
+    body = table(head, rows, numeric=(2, 3, 4, 5, 6), row_classes=classes, row_attrs=attrs,
+                 cls="sampler-table")
+    first = panels[0]
+    return (f'<div class="panel" id="curves-{slug(first.schedule)}-{slug(first.transition)}" '
+            f'data-schedule="{esc(first.schedule)}" data-transition="{esc(first.transition)}">'
+            f'<h3>{esc(title)}</h3><p class="caption">{caption}</p>'
+            f'<figure data-kind="curves">{svg}</figure>{body}</div>')
 
 
 def _table_row(panel: Panel, r: TableRow, first: bool, best, target: float,
@@ -166,7 +181,7 @@ def health_section(h: Health, manifest_text: str, renderer: str) -> str:
     out = ['<div class="light">' + cards(items) + "</div>", "<h4>Runs by status</h4>",
            table(["status", "reason", "runs"],
                  [[esc(s), esc(r) or '<span class="muted">–</span>', str(n)]
-                  for s, r, n in h.by_reason], numeric=(2,))]
+                  for s, r, n in h.by_reason], numeric=(2,), cls="status-table")]
     if h.discarded:
         out += ["<h4>Discarded samples</h4>",
                 table(["status", "samples"], [[esc(k), f"{v:,}"] for k, v in
@@ -176,11 +191,12 @@ def health_section(h: Health, manifest_text: str, renderer: str) -> str:
         out += ["<h4>Failed runs</h4>", table(
             ["transition", "schedule", "step", "sampler", "repeat", "run", "reason"],
             [[esc(x.transition), esc(x.schedule), str(x.step), esc(x.sampler), str(x.repeat), f"<code>{esc(x.run_id)}</code>", esc(x.reason)]
-             for x in fr.itertuples()])]
+             for x in fr.itertuples()], cls="failed-table")]
     out += ["<h4>Workers</h4>", '<p class="muted">' + (", ".join(esc(w) for w in h.workers)
                                                      or "none recorded") + "</p>",
-            "<h4>Versions</h4>", table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions]),
+            "<h4>Versions</h4>", table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions],
+                                       cls="versions-table"),
             f'<p class="caption">Pictures: {esc(renderer)}.</p>',
             "<h4>Manifest</h4><details><summary>manifest.resolved.toml</summary>"
-            f"<pre>{esc(manifest_text) or 'not found'}</pre></details>"]
+            f'<pre id="manifest">{esc(manifest_text) or "not found"}</pre></details>']
     return "".join(out)
