@@ -125,8 +125,9 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.runner import run_manifest
 
     manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2
-    if args.workers is not None and args.workers < 1:
-        print("error: --workers must be >= 1", file=sys.stderr)
+    if args.workers is not None and (args.workers < 1 or args.address):
+        print("error: --workers must be >= 1 and applies to the embedded Ray only "
+              "(a cluster joined with --address uses all its CPUs)", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else default_out(manifest.name, manifest.scale)
     console = Console(stderr=False)
