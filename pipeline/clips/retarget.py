@@ -1,32 +1,19 @@
-"""Retargeting a file's skeleton animation onto the rig (DESIGN §4).
+"""Retargeting a file's skeleton animation onto the rig (DESIGN §4; method in docs/clips.md).
 
 Importers (``bvh.py``, ``gltf.py``) hand over a ``SourceMotion``: every joint's *world*
-position and rotation per frame, plus the same for the rest (bind) pose, in the file's own
-frame and units. ``retarget`` turns it into a ``Clip`` on the rig:
+position and rotation per frame and at rest, in the file's own frame and units. ``retarget``:
 
-1. **Bone map** (``bonemaps.resolve_bone_map``): which file joint drives each rig bone.
-2. **Axes**: the file's up (hips -> head) and left (right hip -> left hip) directions in the rest
-   pose, snapped to the nearest coordinate axis when within 15 degrees, give the rotation ``A``
-   from the file's frame into the rig's (Z up, +X forward, +Y left). Y-up files, Z-up files and
-   characters facing any way all land facing +X.
-3. **Rest-pose alignment**: per rig bone, ``C_b`` is the shortest rotation turning the rig's
-   rest bone direction (towards its child bone) into the file's rest direction, so a T-pose or
-   A-pose (or a splayed-leg BVH zero pose) source maps correctly. Leaves inherit the parent's.
-4. **World rotations**: rig bone b takes its source joint's world rotation *relative to rest*,
-   ``T_b(f) = A G_s(f) G_s(rest)^-1 A^-1 C_b`` (the rig's bodies have no rest rotation).
-5. **Hinges**: walking the tree from the root, the local rotation ``W_parent^-1 T_b`` (with the
-   parent's *achieved* rotation, so a clamp upstream is compensated downstream where possible)
-   is solved for the bone's hinge angles: a 3-hinge ball joint is an intrinsic rotation sequence
-   about the hinge axes, i.e. Davenport angles (``scipy``'s ``as_davenport``, exact for
-   orthogonal consecutive axes); its second solution ``(a1 + pi, pi - a2, a3 + pi)`` is used
-   when it fits the joint limits better. A 1-hinge joint takes the twist of the rotation about
-   its axis (swing-twist decomposition). Angles are clamped to the rig's limits; the amounts go
-   to ``clip.notes["retarget"]["clamped"]``.
-6. **Root**: the hip centre (mid-point of the two upper-leg joints) is scaled by the leg-length
-   ratio ``s = rig leg / source leg`` (so the root height fits the rig's legs), rotated by
-   ``A``, and the rig's Hips placed so its own hip centre lands there. A clip is then lifted or
-   lowered (one constant for the whole clip) so its lowest foot point is on the ground, unless
-   the file's skeleton *is* the rig's (this project's own exports), which round-trips exactly.
+1. maps rig bones to file joints (``bonemaps.resolve_bone_map``);
+2. finds the rotation A from the file's frame into the rig's (Z up, +X forward, +Y left) from
+   the rest pose's up (hips -> head) and left (right hip -> left hip), snapped to axes;
+3. aligns rest poses: C_b turns the rig's rest bone direction into the file's (T-pose, A-pose);
+4. gives rig bone b the world rotation ``T_b(f) = A G_s(f) G_s(rest)^-1 A^-1 C_b``;
+5. solves, root to leaves, the local rotation ``W_parent^-1 T_b`` (achieved parent) for the
+   bone's hinge angles: Davenport angles about the hinge axes for a ball joint (scipy's
+   ``as_davenport``, intrinsic; the second solution when it fits the limits better), the twist
+   about the axis for a 1-hinge joint; then clamps to the limits and reports the amounts;
+6. places the root: hip centre scaled by the leg-length ratio, then the clip grounded (one
+   constant) unless the file's skeleton is the rig's own (our exports read back exactly).
 
 Quaternions here are scipy's (x, y, z, w); the Clip's root quaternion is MuJoCo's (w, x, y, z).
 """
@@ -309,15 +296,28 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
                                required=legs)
     idx = {r: m.names.index(s) for r, s in mapping.rig_to_source.items()}
     axes = source_axes(m, idx)
-    align = rest_alignment(m, idx, sk, axes)
+    qpos, hips, clamped = solve_tree(m, idx, sk, axes, rest_alignment(m, idx, sk, axes))
+    scale, unit, unit_note, same = _root(m, idx, sk, axes, hips, qpos)
+    shift = ground_shift(sk.rig, qpos) if ground and not same else 0.0
+    qpos[:, 2] += shift
+    report = _report(mapping, clamped, scale, unit, unit_note, shift, same, m)
+    notes = {"retarget": {**report, "dropped_first_frame": dropped},
+             "source": {"format": m.fmt, "joints": len(m.names), "fps": m.fps,
+                        "frames": m.n_frames, **m.info}}
+    return Clip(name or m.info.get("animation") or "clip", sk.rig.name, m.fps, qpos,
+                source=m.source, notes=notes)
+
+
+def solve_tree(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
+               align: list[Rotation]) -> tuple[np.ndarray, Rotation, dict]:
+    """qpos (F, 7 + J) with the root rotation and clamped hinge angles filled (root position
+    left 0), the root's world rotations (F,), and the clamp report (joint -> max_deg, frames)."""
     qpos = np.zeros((m.n_frames, 7 + sk.rig.n_joints))
-    world: list[Rotation] = []
+    root = _target(m, idx, sk.names[0], axes, align[0])
+    world = [root if root is not None else Rotation.identity(m.n_frames)]
     clamped: dict[str, dict[str, float]] = {}
-    for b in range(len(sk.names)):
+    for b in range(1, len(sk.names)):
         target = _target(m, idx, sk.names[b], axes, align[b])
-        if b == 0:
-            world.append(target if target is not None else Rotation.identity(m.n_frames))
-            continue
         angles = np.zeros((m.n_frames, len(sk.axes[b])))
         if target is not None and len(sk.axes[b]):
             raw = solve_hinges(world[sk.parent[b]].inv() * target, sk.axes[b], sk.ranges[b])
@@ -326,16 +326,7 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
         qpos[:, sk.qidx[b]] = angles
         world.append(world[sk.parent[b]] * hinge_rotation(sk.axes[b], angles))
     qpos[:, 3:7] = world[0].as_quat(scalar_first=True)
-    scale, unit, unit_note, same = _root(m, idx, sk, axes, world[0], qpos)
-    shift = ground_shift(sk.rig, qpos) if ground and not same else 0.0
-    qpos[:, 2] += shift
-    report = _report(mapping, clamped, scale, unit, unit_note, shift, same, m)
-    report["dropped_first_frame"] = dropped
-    notes = {"retarget": report,
-             "source": {"format": m.fmt, "joints": len(m.names), "fps": m.fps,
-                        "frames": m.n_frames, **m.info}}
-    return Clip(name or m.info.get("animation") or "clip", sk.rig.name, m.fps, qpos,
-                source=m.source, notes=notes)
+    return qpos, world[0], clamped
 
 
 def _target(m: SourceMotion, idx: dict[str, int], bone: str, axes: Rotation, align: Rotation
@@ -372,17 +363,14 @@ def _root(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
     foot_z = min(axes.apply(m.rest_pos[feet])[:, 2]) if feet else axes.apply(rest_centre)[2] - 1
     hip_height = float(axes.apply(rest_centre)[2] - foot_z)
     unit, unit_note = (m.unit, "given") if m.unit else guess_unit(max(hip_height, 1e-9))
-    src_leg, rig_leg = _leg_length(m.rest_pos, idx), _leg_length(sk.rest_pos, _all(sk))
+    rig_leg = _leg_length(sk.rest_pos, {n: i for i, n in enumerate(sk.names)})
+    src_leg = _leg_length(m.rest_pos, idx)
     scale = rig_leg / src_leg if src_leg and rig_leg else unit
     qpos[:, :3] = scale * axes.apply(centre) - hips.apply(offset)
     rel = axes.apply(m.rest_pos[list(idx.values())] - m.rest_pos[idx["Hips"]]) * scale
     rig_rel = sk.rest_pos[[sk.bone_index(b) for b in idx]] - sk.rest_pos[0]
     same = len(idx) == len(sk.names) and float(np.abs(rel - rig_rel).max()) < SAME_SKELETON_M
     return float(scale), float(unit), unit_note, same
-
-
-def _all(sk: RigSkeleton) -> dict[str, int]:
-    return {n: i for i, n in enumerate(sk.names)}
 
 
 def ground_shift(rig: Rig, qpos: np.ndarray) -> float:
@@ -402,12 +390,11 @@ def ground_shift(rig: Rig, qpos: np.ndarray) -> float:
 
 def _report(mapping: BoneMapping, clamped: dict, scale: float, unit: float, unit_note: str,
             shift: float, same: bool, m: SourceMotion) -> dict:
-    return {
-        "map": mapping.kind, "mapped": dict(mapping.rig_to_source),
-        "unmapped": list(mapping.unmapped), "unused": list(mapping.unused),
-        "coverage": mapping.coverage, "scale": scale, "unit_m": unit, "unit": unit_note,
-        "ground_shift_m": round(shift, 6), "same_skeleton": same, "clamped": clamped,
-        "clamped_joints": len(clamped),
-        "max_clamp_deg": max((c["max_deg"] for c in clamped.values()), default=0.0),
-        "height_m": round(float(np.ptp(m.rest_pos, axis=0).max()) * unit, 4),
-    }
+    """``notes["retarget"]``: the mapping, scales, ground shift and clamping summary."""
+    return {"map": mapping.kind, "mapped": dict(mapping.rig_to_source),
+            "unmapped": list(mapping.unmapped), "unused": list(mapping.unused),
+            "coverage": mapping.coverage, "scale": scale, "unit_m": unit, "unit": unit_note,
+            "ground_shift_m": round(shift, 6), "same_skeleton": same, "clamped": clamped,
+            "clamped_joints": len(clamped),
+            "max_clamp_deg": max((c["max_deg"] for c in clamped.values()), default=0.0),
+            "height_m": round(float(np.ptp(m.rest_pos, axis=0).max()) * unit, 4)}

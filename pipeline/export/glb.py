@@ -106,18 +106,23 @@ def _animation_json(pack: _Packer, clip: Clip, n_bones: int) -> tuple[dict, floa
     return {"name": clip.name, "samplers": samplers, "channels": channels}, float(times[-1])
 
 
+def _nodes_json(skel) -> list[dict]:
+    """One node per bone: Mecanim name, rest translation from the parent, children."""
+    nodes = []
+    for b, name in enumerate(skel.names):
+        node: dict = {"name": name, "translation": [float(v) for v in skel.offsets[b]]}
+        if skel.children[b]:
+            node["children"] = skel.children[b]
+        nodes.append(node)
+    return nodes
+
+
 def gltf_document(clips: list[Clip]) -> tuple[dict, bytes]:
     """The glTF JSON and binary chunk for ``clips`` (one animation each, same rig)."""
     rig = _check_clips(clips)
     skel = export_skeleton(rig)
     pack = _Packer()
-    children = skel.children
-    nodes = []
-    for b, name in enumerate(skel.names):
-        node: dict = {"name": name, "translation": [float(v) for v in skel.offsets[b]]}
-        if children[b]:
-            node["children"] = children[b]
-        nodes.append(node)
+    nodes = _nodes_json(skel)
     mesh_node = len(nodes)
     nodes.append({"name": f"{rig}_mesh", "mesh": 0, "skin": 0})
     ibm = np.tile(np.eye(4), (len(skel.names), 1, 1))
