@@ -4,7 +4,8 @@ Writes ``RUN_DIR/clips/<transition>/`` with ``transition.glb``/``.bvh``, the sti
 ``preview.glb``/``.bvh`` and ``transition.json`` (see ``pipeline.export``). ``--validate`` also
 runs the Khronos glTF-Validator on every GLB written (needs ``npm ci --prefix
 tools/gltf-validator``). Exit codes: 0 exported (and valid); 1 nothing to export, or a file
-failed validation; 2 not a run directory or bad arguments.
+failed validation, or a transition was skipped (no ok run, or its export failed); 2 not a
+run directory or bad arguments.
 """
 
 from __future__ import annotations
@@ -51,4 +52,4 @@ def run(args: argparse.Namespace) -> int:
             print(f"validation failed: {exc}")
             return 1
         print(f"glTF-Validator: {len(glbs)} file(s), 0 errors, 0 warnings")
-    return 0
+    return 1 if summary.skipped else 0

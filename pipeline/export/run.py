@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from pipeline.errors import ConfigError, StoreError
+from pipeline.errors import ConfigError, PipelineError, StoreError
 
 FORMATS = ("glb", "bvh")
 ProgressFn = Callable[[int, int, str], None]  # (transitions done, total, transition name)
@@ -41,7 +41,8 @@ class ExportedTransition:
 
 @dataclass
 class ExportSummary:
-    """What ``export_run`` wrote; ``skipped`` lists (transition, reason) with no ok run."""
+    """What ``export_run`` wrote; ``skipped`` lists (transition, reason) for transitions with
+    no ok run or whose export failed (e.g. a clip file that moved since the run)."""
 
     run_dir: Path
     exported: list[ExportedTransition] = field(default_factory=list)
@@ -79,7 +80,10 @@ def _specs(run_dir: Path) -> dict:
     path = run_dir / "manifest.resolved.toml"
     if not path.is_file():
         raise StoreError(f"{run_dir} is not a run directory (no manifest.resolved.toml)")
-    manifest = load_manifest(path, check_clips=False)
+    try:
+        manifest = load_manifest(path, check_clips=False)
+    except PipelineError:  # e.g. a clip file moved since the run: rows' spec_json will do
+        return {}
     return {job.run_id: job.spec for job in all_runs(expand(manifest))}
 
 
@@ -101,7 +105,11 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     best, skipped = best_rows(load_runs(run_dir))
     summary = ExportSummary(run_dir, skipped=skipped)
     for k, (name, row) in enumerate(best.items()):
-        summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps, bvh_scale))
+        try:
+            summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps,
+                                                bvh_scale))
+        except PipelineError as exc:  # a missing clip file, ...: report it, export the rest
+            summary.skipped.append((name, str(exc)))
         if progress_fn is not None:
             progress_fn(k + 1, len(best), name)
     return summary

@@ -127,3 +127,36 @@ def test_clip_info_command(capsys):
     assert info["retarget"]["coverage"] == "15/15 rig bones" and info["fps"] == 24.0
     assert main(["clip-info", robot + "#Nope"]) == 2
     assert "the file's animations: Dance" in capsys.readouterr().err
+
+
+def test_a_transition_whose_clip_file_vanished_is_skipped(tmp_path, capsys):
+    from pipeline.export.bvh import write_bvh
+    from pipeline.clips import load_clip
+
+    from .conftest import build_run_dir
+
+    write_bvh(load_clip("crouch"), tmp_path / "crouch.bvh")
+    (tmp_path / "m.toml").write_text("""
+name = "vanish"
+[defaults]
+samples = 4
+random_samples = 1
+batch_size = 4
+control_points = 1
+[states.stand]
+clip = "stand"
+at = 1.0
+[states.low]
+clip = "crouch.bvh"
+[[transitions]]
+from = "stand"
+to = "low"
+""")
+    run_dir = build_run_dir(tmp_path / "m.toml", tmp_path / "run")
+    (tmp_path / "crouch.bvh").unlink()
+    summary = export_run(run_dir)
+    assert not summary.exported
+    [(name, reason)] = summary.skipped
+    assert name == "stand-low" and "crouch.bvh" in reason and "not found" in reason
+    assert main(["export", str(run_dir)]) == 1
+    assert "skipped stand-low" in capsys.readouterr().out
