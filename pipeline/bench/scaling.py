@@ -7,7 +7,9 @@ problem's ``evaluate_batch`` (summed over the runs of the 2-worker session: ``ev
 cpu_s`` from ``runs.parquet``, i.e. process CPU inside the task, including the sampler and row
 handling). Throughput is measured from the first submitted run to the last recorded one, after
 a warm-up task per worker has built the problem (Ray start-up and the one-off model build are
-excluded). Targets: ratio >= 1.8, eval CPU share >= 0.9. The last line is one JSON object.
+excluded). Targets: ratio >= 1.8, eval CPU share >= 0.9. ``cpu_util_N`` (worker CPU time /
+(wall x N)) shows how much of its cores a session got: on a machine shared with other jobs it
+drops below 1 and the ratio with it. The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -68,7 +70,8 @@ def measure(manifest, workers: int) -> dict[str, float]:
                            f"{summary.failures[0][2]}")
     return {"evaluations": summary.evaluations, "wall_s": wall,
             "evals_per_s": summary.evaluations / wall,
-            "eval_cpu_share": float(runs["eval_cpu_s"].sum() / runs["cpu_s"].sum())}
+            "eval_cpu_share": float(runs["eval_cpu_s"].sum() / runs["cpu_s"].sum()),
+            "cpu_util": float(runs["cpu_s"].sum() / (wall * workers))}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -81,12 +84,14 @@ def run(args: argparse.Namespace) -> int:
         results[workers] = r
         print(f"workers {workers}: {r['evaluations']} evaluations in {r['wall_s']:.1f} s = "
               f"{r['evals_per_s']:.1f} evals/s; {100 * r['eval_cpu_share']:.1f}% of worker CPU "
-              "in evaluate", flush=True)
+              f"in evaluate; workers got {100 * r['cpu_util']:.0f}% of their cores", flush=True)
     ratio = results[2]["evals_per_s"] / results[1]["evals_per_s"]
     share = results[2]["eval_cpu_share"]
     print(f"ratio 2/1 workers: {ratio:.2f} (target >= 1.8); eval CPU share (2 workers): "
           f"{share:.3f} (target >= 0.90)")
     print(json.dumps({"evals_per_s_1": round(results[1]["evals_per_s"], 3),
                       "evals_per_s_2": round(results[2]["evals_per_s"], 3),
-                      "ratio": round(ratio, 3), "eval_cpu_share": round(share, 4)}))
+                      "ratio": round(ratio, 3), "eval_cpu_share": round(share, 4),
+                      "cpu_util_1": round(results[1]["cpu_util"], 3),
+                      "cpu_util_2": round(results[2]["cpu_util"], 3)}))
     return 0
