@@ -1,9 +1,10 @@
 """Fixtures for the export tests: a small run directory built in this process (no Ray), the
 glTF-Validator (skipped with a reason when ``npm ci --prefix tools/gltf-validator`` has not
-run), and the real data folder."""
+run, a failure instead when ``GLTF_VALIDATOR_REQUIRED=1``), and the real data folder."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -86,6 +87,8 @@ def validator():
     from pipeline.export.validate import check_gltf, validator_missing
 
     reason = validator_missing()
+    if reason and os.environ.get("GLTF_VALIDATOR_REQUIRED") == "1":
+        pytest.fail(f"glTF-Validator required (GLTF_VALIDATOR_REQUIRED=1) but {reason}")
     if reason:
         pytest.skip(f"glTF-Validator not installed: {reason}")
     return check_gltf
