@@ -198,16 +198,11 @@ def _snap(v: np.ndarray) -> np.ndarray:
     return v
 
 
-def _first(idx: dict[str, int], *bones: str) -> int | None:
-    return next((idx[b] for b in bones if b in idx), None)
-
-
 def source_axes(m: SourceMotion, idx: dict[str, int]) -> Rotation:
     """Rotation from the file's frame into the rig's, from the rest pose's up and left."""
-    hips, top = idx["Hips"], _first(idx, "Head", "Spine")
+    hips, top = idx["Hips"], next((idx[b] for b in ("Head", "Spine") if b in idx), None)
     up = m.rest_pos[top] - m.rest_pos[hips] if top is not None else np.array([0, 1.0, 0])
-    if np.linalg.norm(up) < 1e-9:
-        up = np.array([0, 1.0, 0])
+    up = up if np.linalg.norm(up) > 1e-9 else np.array([0, 1.0, 0])
     pairs = [("LeftUpperLeg", "RightUpperLeg"), ("LeftUpperArm", "RightUpperArm")]
     left = next((m.rest_pos[idx[a]] - m.rest_pos[idx[b]] for a, b in pairs
                  if a in idx and b in idx), np.array([1.0, 0, 0]))
@@ -216,8 +211,7 @@ def source_axes(m: SourceMotion, idx: dict[str, int]) -> Rotation:
     if np.linalg.norm(left) < 1e-9:
         raise ClipError("cannot tell the skeleton's left from its rest pose (left and right "
                         "joints coincide or line up vertically)", source=m.source, field="rest")
-    lv = _snap(left)
-    lv = lv - np.dot(lv, u) * u
+    lv = _snap(left) - np.dot(_snap(left), u) * u
     lv /= np.linalg.norm(lv)
     return Rotation.from_matrix(np.stack([np.cross(lv, u), lv, u]))
 
@@ -290,14 +284,16 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
     its lowest foot point touches z = 0 (skipped for this project's own exports).
     """
     sk = rig_skeleton(rig)
-    m, dropped = drop_lead_in(m)
     legs = tuple(b.name for b in sk.rig.bones if b.group == "legs")
     mapping = resolve_bone_map(m.names, sk.names, bone_map, source=m.source, root=sk.names[0],
                                required=legs)
     idx = {r: m.names.index(s) for r, s in mapping.rig_to_source.items()}
     axes = source_axes(m, idx)
+    scale = leg_scale(m, idx, sk)
+    same = same_skeleton(m, idx, sk, axes, scale)
+    m, dropped = (m, False) if same else drop_lead_in(m)
     qpos, hips, clamped = solve_tree(m, idx, sk, axes, rest_alignment(m, idx, sk, axes))
-    scale, unit, unit_note, same = _root(m, idx, sk, axes, hips, qpos)
+    scale, unit, unit_note = _root(m, idx, sk, axes, hips, qpos, scale)
     shift = ground_shift(sk.rig, qpos) if ground and not same else 0.0
     qpos[:, 2] += shift
     report = _report(mapping, clamped, scale, unit, unit_note, shift, same, m)
@@ -349,9 +345,9 @@ def _report_clamp(out: dict, sk: RigSkeleton, b: int, raw: np.ndarray, kept: np.
 
 
 def _root(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
-          hips: Rotation, qpos: np.ndarray) -> tuple[float, float, str, bool]:
-    """Fill qpos[:, :3] (the rig's Hips position); returns (leg scale s, unit, unit note,
-    whether the file's skeleton is the rig's own)."""
+          hips: Rotation, qpos: np.ndarray, scale: float | None) -> tuple[float, float, str]:
+    """Fill qpos[:, :3] (the rig's Hips position); returns (the root scale used: the leg
+    ratio, else the unit; metres per file unit; how the unit was found)."""
     legs = [b for b in ("LeftUpperLeg", "RightUpperLeg") if b in idx]
     if len(legs) == 2:
         centre = m.pos[:, [idx[b] for b in legs]].mean(axis=1)
@@ -363,14 +359,27 @@ def _root(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
     foot_z = min(axes.apply(m.rest_pos[feet])[:, 2]) if feet else axes.apply(rest_centre)[2] - 1
     hip_height = float(axes.apply(rest_centre)[2] - foot_z)
     unit, unit_note = (m.unit, "given") if m.unit else guess_unit(max(hip_height, 1e-9))
+    scale = scale or unit
+    qpos[:, :3] = scale * axes.apply(centre) - hips.apply(offset)
+    return float(scale), float(unit), unit_note
+
+
+def leg_scale(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton) -> float | None:
+    """s = rig leg length / file leg length (hip -> knee -> ankle at rest), None if unknown."""
     rig_leg = _leg_length(sk.rest_pos, {n: i for i, n in enumerate(sk.names)})
     src_leg = _leg_length(m.rest_pos, idx)
-    scale = rig_leg / src_leg if src_leg and rig_leg else unit
-    qpos[:, :3] = scale * axes.apply(centre) - hips.apply(offset)
+    return rig_leg / src_leg if src_leg and rig_leg else None
+
+
+def same_skeleton(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
+                  scale: float | None) -> bool:
+    """Whether the file's rest skeleton is the rig's (every bone mapped, every rest joint
+    within SAME_SKELETON_M of the rig's after turning and scaling): our own exports."""
+    if scale is None or len(idx) != len(sk.names):
+        return False
     rel = axes.apply(m.rest_pos[list(idx.values())] - m.rest_pos[idx["Hips"]]) * scale
     rig_rel = sk.rest_pos[[sk.bone_index(b) for b in idx]] - sk.rest_pos[0]
-    same = len(idx) == len(sk.names) and float(np.abs(rel - rig_rel).max()) < SAME_SKELETON_M
-    return float(scale), float(unit), unit_note, same
+    return float(np.abs(rel - rig_rel).max()) < SAME_SKELETON_M
 
 
 def ground_shift(rig: Rig, qpos: np.ndarray) -> float:
