@@ -4,7 +4,8 @@ For each synthetic landscape (Gaussian mixtures in 10-D and 170-D whose modes dr
 sharpen step by step, ``pipeline.samplers.landscapes``) and each sampler, one chain of runs over
 the sweep's steps per seed; prints the best fitness after 250/500/1000/4000 evaluations
 (mean ± standard deviation over the seeds) per landscape, step and sampler. Then the sampler's
-own cost: microseconds per ask+tell with 4,000 samples stored, in 170-D (evaluation excluded).
+own cost: microseconds per ask+tell with 4,000 samples stored, in 170-D (evaluation excluded;
+the median over 20 batches).
 
 ``--real`` adds the same comparison on the physics problem (stand -> crouch, a short sweep of
 sigma_J with the root goal off, as in the thesis's test case 3) with a small budget, and the
@@ -99,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
         _print_table(label, curves, s)
     ratios = _ratios(curves, labels, s, at=500)
     costs = {name: _ask_tell_us(name) for name in s.samplers}
-    print(f"\nask+tell cost, {COST_SAMPLES} samples stored, {COST_DIM}-D (us per sample): "
+    print(f"\nask+tell cost, {COST_SAMPLES} samples stored, {COST_DIM}-D "
+          "(us per sample, median of 20 batches): "
           + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
     real = _real_section(args, s, costs) if args.real else {}
     summary = _summary(ratios, costs, s, time.perf_counter() - t0)
@@ -154,23 +156,27 @@ def _ratios(curves: dict, labels: list[str], s: Settings, at: int) -> dict[str, 
     return out
 
 
-def _ask_tell_us(name: str) -> float:
-    """Microseconds per ask+tell with ``COST_SAMPLES`` samples stored, evaluation excluded."""
+def _ask_tell_us(name: str, n_blocks: int = 20) -> float:
+    """Microseconds per ask+tell with ``COST_SAMPLES`` samples stored, evaluation excluded.
+
+    The median over ``n_blocks`` batches of the per-sample time, so that a burst of load from
+    other processes on a shared machine does not decide the number.
+    """
     problem = landscape_schedule(COST_DIM, 1, seed=COST_DIM)[0]
     sampler = make_sampler(name, COST_DIM, seed=1)
     sampler.begin_run(problem.initial_guess())
     optimize(problem, sampler, COST_SAMPLES)
-    spent, n = 0.0, 0
-    while n < 640:
+    per_sample = []
+    for _ in range(n_blocks):
         t = time.perf_counter()
         X, _ = sampler.ask(min(32, sampler.max_ask()))
-        spent += time.perf_counter() - t
+        spent = time.perf_counter() - t
         f = problem.evaluate_batch(X)
         t = time.perf_counter()
         sampler.tell(X, f)
         spent += time.perf_counter() - t
-        n += len(X)
-    return 1e6 * spent / n
+        per_sample.append(spent / len(X))
+    return 1e6 * float(np.median(per_sample))
 
 
 def _real_section(args: argparse.Namespace, s: Settings, costs: dict) -> dict:
@@ -186,7 +192,8 @@ def _real_section(args: argparse.Namespace, s: Settings, costs: dict) -> dict:
     eval_us = _eval_us(schedule[0])
     print(f"\n== stand-crouch ({base.dim}-D physics, sigma_R off): sigma_J per step "
           + ", ".join(f"{v:g}" for v in values)
-          + f"; {rs.seeds} seeds, {rs.budget} evaluations per run; {eval_us / 1e3:.1f} ms per evaluation")
+          + f"; {rs.seeds} seeds, {rs.budget} evaluations per run; "
+          f"{eval_us / 1e3:.1f} ms per evaluation")
     curves = {("stand-crouch", name): _chains(name, schedule, rs) for name in rs.samplers}
     _print_table("stand-crouch", curves, rs)
     at = min(500, rs.budget)

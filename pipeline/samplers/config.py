@@ -89,7 +89,8 @@ class SamplerConfig:
         for key in values:
             if key not in valid:
                 raise ConfigError(
-                    f"unknown sampler setting {key!r}{suggest(key, valid)}; valid: {', '.join(valid)}",
+                    f"unknown sampler setting {key!r}{suggest(key, valid)}; "
+                    f"valid: {', '.join(valid)}",
                     field=key,
                     source=source,
                 )

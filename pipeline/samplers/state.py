@@ -27,7 +27,8 @@ def make_rng(seed: int | np.random.SeedSequence) -> np.random.Generator:
             raise ConfigError(f"must be >= 0, got {seed}", field="seed")
         seq = np.random.SeedSequence(int(seed))
     else:
-        raise ConfigError(f"must be an int or numpy.random.SeedSequence, got {seed!r}", field="seed")
+        raise ConfigError(f"must be an int or numpy.random.SeedSequence, got {seed!r}",
+                          field="seed")
     return np.random.Generator(np.random.PCG64(seq))
 
 
