@@ -102,10 +102,19 @@ def _log_ticks(ax) -> None:
     from matplotlib.ticker import FuncFormatter, NullFormatter
 
     lo, hi = ax.get_ylim()
-    label = FuncFormatter(lambda v, _: f"{v:.3g}")
+    # enough significant digits that neighbouring ticks read differently
+    digits = 3 if not (lo > 0 and hi > lo) else max(3, 2 + math.ceil(-math.log10((hi - lo) / hi)))
+    label = FuncFormatter(lambda v, _: f"{v:.{min(digits, 8)}g}")
     ax.yaxis.set_major_formatter(label)
-    narrow = lo > 0 and hi / lo < 10
-    ax.yaxis.set_minor_formatter(label if narrow else NullFormatter())
+    span = hi / lo if lo > 0 else math.inf
+    if span < 10:
+        ax.yaxis.set_minor_formatter(label)
+    elif span < 1000:  # label the 2x and 5x minor ticks of a few decades
+        ax.yaxis.set_minor_formatter(FuncFormatter(
+            lambda v, _: f"{v:.3g}" if round(v / 10 ** math.floor(math.log10(v))) in (2, 5)
+            else ""))
+    else:
+        ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def _draw_panel(ax, panel: Panel, smoothing: int | None, floor: float,

@@ -64,6 +64,7 @@ th,td{padding:6px 9px;border-bottom:1px solid var(--line);text-align:left;vertic
 th{font-size:12px;text-transform:uppercase;letter-spacing:.05em;color:var(--muted);
 font-weight:600;background:var(--soft)}
 td.num,th.num{text-align:right}
+table.versions-table,table.status-table{width:auto;min-width:420px}
 tr.group td{border-top:2px solid var(--line)}
 td .unit{color:var(--muted);font-size:12px}
 .better{color:var(--good);font-weight:700}

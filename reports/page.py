@@ -55,6 +55,7 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
     from pipeline.store import atomic_write_bytes
 
     atomic_write_bytes(out, text.encode("utf-8"))
+    out.chmod(0o644)  # a page to share (temporary files are created 0600)
     say(f"report written: {out}", 1.0)
     return out
 
@@ -67,7 +68,11 @@ def _sampler_sections(data: RunData, smoothing: int | None) -> str:
         groups.setdefault((p.schedule, p.transition), []).append(p)
     out = []
     for (schedule, transition), group in groups.items():
-        svg = curves.curves_figure(group, smoothing=smoothing)
+        if any(s.curves.size for p in group for s in p.series):
+            svg = curves.curves_figure(group, smoothing=smoothing)
+        else:
+            svg = '<div class="note">No run of this schedule finished ok: nothing to plot.</div>'
+
         tables = [panel_table(p) for p in group]
         out.append(sections.sampler_panel(f"{schedule} · {transition}",
                                           _curve_caption(group, smoothing), svg, group, tables))
@@ -75,18 +80,32 @@ def _sampler_sections(data: RunData, smoothing: int | None) -> str:
 
 
 def _curve_caption(group: list, smoothing: int | None) -> str:
+    """The panel's specifics (the method is explained once, in ``_samplers_intro``)."""
     reps = sorted({len(s.curves) for p in group for s in p.series if s.curves.size})
     n = max((s.curves.shape[1] for p in group for s in p.series if s.curves.size), default=0)
+    first = group[0]
+    parts = []
+    if first.vary:
+        values = ", ".join(f"{p.value:g}" for p in group)
+        parts.append(f"{esc(curves.SIGMA_LABELS.get(first.vary, first.vary))} over {values}")
+    parts.append(f"{'/'.join(map(str, reps)) or 'no'} repeat(s) per sampler, {n:,} samples "
+                 "per run")
+    parts.append(f"<b>smoothed</b>, a = {smoothing}" if smoothing else "<b>raw</b> curves")
+    warn = (" · the kernel is wide for runs this short: <code>--raw</code> or "
+            "<code>--smooth A</code> shows more" if smoothing and n < 4 * smoothing else "")
+    return " · ".join(parts) + warn
+
+
+def _samplers_intro(smoothing: int | None) -> str:
     how = (f"<b>smoothed</b> with the thesis's triangular kernel (eq. 10.1, a = {smoothing} "
-           "samples, weights normalized to sum 1; at the ends the weights that exist are "
-           "renormalized)" if smoothing else "<b>raw</b> (as recorded, no smoothing)")
-    warn = (f" The kernel is wide for runs of {n} samples; <code>--raw</code> or "
-            "<code>--smooth</code> shows more detail." if smoothing and n < 4 * smoothing else "")
-    return (f"Mean best-so-far fitness over {'/'.join(map(str, reps)) or 0} repeat(s) per "
-            f"sampler, shaded: interquartile band over repeats; log scale; {how}; grey: the "
-            f"uniform random samples after each reset.{warn} The table uses the raw curves: "
-            "samples each sampler's mean curve needed to reach the independent sampler's mean "
-            "final best in the same step.")
+           "samples, weights normalized to sum 1; near the ends the weights that exist are "
+           "renormalized)" if smoothing else "<b>raw</b>, as recorded (no smoothing)")
+    return ("Fitness development per schedule step, as in the thesis's figures 10.1-10.7: the "
+            "mean over repeats of the best-so-far fitness, shaded: the interquartile band over "
+            f"repeats, log scale, {how}; grey: the uniform random samples after each reset. "
+            "The tables use the raw curves: <i>samples to reach</i> counts the samples a "
+            "sampler's mean curve needed to reach the mean final best of the independent "
+            "sampler in the same step.")
 
 
 def _transitions(data: RunData, mode: str, say: ProgressFn
@@ -183,38 +202,41 @@ def _renderer_label(name: str) -> str:
             "none": "none (no motion to draw)"}.get(name, name)
 
 
+def _header(data: RunData, h, n_transitions: int) -> str:
+    ok = data.runs[data.runs["status"] == "ok"]
+    best = float(ok["best_fitness"].max()) if len(ok) else float("nan")
+    desc = data.manifest_value("description") or "Run directory"
+    return ('<div class="eyebrow">Transition report</div>'
+            f'<h1>{esc(data.name)}</h1><p class="lede">{esc(desc)}'
+            f'<span class="muted"> · {esc(data.root.resolve())}</span></p>'
+            + cards([(str(n_transitions), "transitions", False),
+                     (f"{h.runs_ok}/{h.runs_total}", "runs ok", h.runs_failed > 0),
+                     (f"{h.evaluations:,}", "evaluations", False),
+                     (format_duration(h.span_s), "wall time", False),
+                     (num(best, "{:.4f}"), "best fitness", False)]))
+
+
 def _document(data: RunData, samplers_html: str, views: list, renderer: str, note: str, *,
               smoothing: int | None) -> str:
     h = health_of(data)
-    ok = data.runs[data.runs["status"] == "ok"]
-    best = float(ok["best_fitness"].max()) if len(ok) else float("nan")
-    desc = data.manifest_value("description")
-    header = ('<div class="eyebrow">Transition report</div>'
-              f"<h1>{esc(data.name)}</h1><p class=\"lede\">{esc(desc) or 'Run directory '}"
-              f"<span class=\"muted\"> · {esc(data.root.resolve())}</span></p>"
-              + cards([(str(len(views)), "transitions", False),
-                       (f"{h.runs_ok}/{h.runs_total}", "runs ok", h.runs_failed > 0),
-                       (f"{h.evaluations:,}", "evaluations", False),
-                       (format_duration(h.span_s), "wall time", False),
-                       (num(best, "{:.4f}"), "best fitness", False)]))
     render_note = (f'<div class="note">Pictures are a matplotlib skeleton drawing because '
                    f'MuJoCo\'s offscreen renderer was unavailable ({esc(note)}).</div>'
                    if renderer.startswith("matplotlib") and note else "")
     body = (f'<section class="part" id="transitions"><h2>Transitions</h2><p class="sub">The '
             f"best clip of each transition next to the crossfade of the same length a user "
             f"would otherwise ship. Pictures: {esc(renderer)}.</p>{render_note}"
+            + sections.overview_table(views)
             + "".join(sections.transition_card(v) for v in views) + "</section>"
             '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
-            "Fitness development per schedule step, as in the thesis's figures 10.1-10.7."
-            f"</p>{samplers_html}</section>"
+            f"{_samplers_intro(smoothing)}</p>{samplers_html}</section>"
             '<section class="part" id="health"><h2>Run health</h2>'
             f"{sections.health_section(h, data.manifest_text, renderer)}</section>")
     stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    version = esc(data.versions.get("package", "?"))
     curves_mode = f"smoothed (a = {smoothing})" if smoothing else "raw"
-    footer = (f"Generated {stamp} by transition-pipeline {version} from "
-              f"<code>{esc(data.root.name)}</code> · curves {curves_mode} · pictures: "
-              f"{esc(renderer)}.")
+    footer = (f"Generated {stamp} by transition-pipeline "
+              f"{esc(data.versions.get('package', '?'))} from <code>{esc(data.root.name)}"
+              f"</code> · curves {curves_mode} · pictures: {esc(renderer)}.")
     nav = [("transitions", "Transitions"), ("samplers", "Sampler comparison"),
            ("health", "Run health")]
-    return page(f"{data.name} · transition report", header, nav, body, footer)
+    return page(f"{data.name} · transition report", _header(data, h, len(views)), nav, body,
+                footer)

@@ -49,6 +49,19 @@ def render_model(spec_json: str):
     spec = spec_from_json(spec_json)
     rig = load_rig(spec.rig)
     ms = rig.spec()
+    _add_looks(ms, {rig.bone(f).body for f in rig.feet})
+    _add_obstacles(ms, spec.environment)
+    model = ms.compile()
+    model.vis.headlight.ambient[:] = 0.42
+    model.vis.headlight.diffuse[:] = 0.5
+    model.vis.headlight.specular[:] = 0.1
+    return model
+
+
+def _add_looks(ms, feet: set[str]) -> None:
+    """Sky, floor and limb colours (presentation only)."""
+    import mujoco
+
     ms.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                    builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.99, 0.99, 1.0],
                    rgb2=[0.78, 0.83, 0.9], width=64, height=64)
@@ -58,7 +71,6 @@ def render_model(spec_json: str):
                    mark=mujoco.mjtMark.mjMARK_EDGE, markrgb=[0.72, 0.73, 0.72])
     mat = ms.add_material(name="floor", texrepeat=[2, 2], texuniform=True)
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
-    feet = {rig.bone(f).body for f in rig.feet}
     for geom in ms.geoms:
         if geom.name == "ground":
             geom.material, geom.rgba = "floor", [1, 1, 1, 1]
@@ -66,12 +78,6 @@ def render_model(spec_json: str):
         for geom in body.geoms:
             if body.name and body.name != "world":
                 geom.rgba = limb_rgba(body.name, body.name in feet)
-    _add_obstacles(ms, spec.environment)
-    model = ms.compile()
-    model.vis.headlight.ambient[:] = 0.42
-    model.vis.headlight.diffuse[:] = 0.5
-    model.vis.headlight.specular[:] = 0.1
-    return model
 
 
 def _add_obstacles(ms, environment) -> None:

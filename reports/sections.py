@@ -33,70 +33,117 @@ class TransitionView:
     error: str = ""
 
 
+def _title(v: TransitionView) -> str:
+    """``stand → crouch`` for a default-named transition, else its name."""
+    r = v.row or {}
+    if r.get("source") and v.name == f"{r['source']}-{r['target']}":
+        return esc(f"{r['source']} → {r['target']}")
+    return esc(v.name)
+
+
+def overview_table(views: list[TransitionView]) -> str:
+    """One row per transition: the numbers a reviewer scans before opening a card."""
+    rows, attrs = [], []
+    for v in views:
+        link = f'<a href="#t-{slug(v.name)}">{_title(v)}</a>'
+        if v.row is None:
+            rows.append([link, '<span class="notreached">no ok run</span>'] + ["–"] * 5)
+            attrs.append({"transition": v.name})
+            continue
+        worst = limiting(v.parts) if v.parts else None
+        p, c = v.metrics.get("physics"), v.metrics.get("crossfade")
+        pair = (lambda a, f: f'{num(getattr(p, a), f)} <span class="unit">vs '
+                f'{num(getattr(c, a), f)}</span>' if p and c else "–")
+        rows.append([link, num(v.row["best_fitness"], "{:.4f}"),
+                     num(v.duration, "{:.2f} s"), esc(worst.label) if worst else "–",
+                     pair("foot_sliding", "{:.3f}"), pair("ground_penetration", "{:.3f}"),
+                     pair("seam_out", "{:.2f}")])
+        attrs.append({"transition": v.name})
+    head = ["transition", "best f", "length", "limited by", "foot sliding m/s",
+            "penetration m", "jump into target m/s"]
+    return (table(head, rows, numeric=(1, 2, 4, 5, 6), row_attrs=attrs, cls="overview-table")
+            + '<p class="caption">Metrics: physics clip vs crossfade (lower is better).</p>')
+
+
 def transition_card(v: TransitionView) -> str:
-    anchor = f"t-{slug(v.name)}"
-    title = esc(v.name.replace("-", " → ", 1)) if v.row and v.row.get("source") and \
-        v.name == f"{v.row['source']}-{v.row['target']}" else esc(v.name)
+    """The card of one transition: header pills, preview, metrics, goal parts, filmstrips."""
+    open_tag = (f'<article class="transition" id="t-{slug(v.name)}" '
+                f'data-transition="{esc(v.name)}">')
     if v.row is None:
-        return (f'<article class="transition" id="{anchor}"><div class="thead"><h3>{title}</h3>'
-                '</div><div class="note error">No run of this transition finished ok; see '
-                '<a href="#health">run health</a>.</div></article>')
-    r = v.row
-    pills = [f'<span class="pill key">best f = {num(r["best_fitness"], "{:.4f}")}</span>',
-             f'<span class="pill">{esc(r["schedule"])} · {esc(value_label(r["vary"], r["value"]))}'
-             f' · {esc(r["sampler"])} #{int(r["repeat"])}</span>']
-    if math.isfinite(v.duration):
-        pills.append(f'<span class="pill">{v.duration:.2f} s · {v.n_frames} frames</span>')
-    head = f'<div class="thead"><h3>{title}</h3>{"".join(pills)}</div>'
+        return (f'{open_tag}<div class="thead"><h3>{_title(v)}</h3></div><div class="note '
+                'error">No run of this transition finished ok; see <a href="#health">run '
+                'health</a>.</div></article>')
+    head = _card_head(v)
     if v.error:
-        body = (f'<div class="note error">The motion could not be rebuilt from this run '
-                f'directory: {esc(v.error)}. Curves and goal parts below still apply.</div>'
-                + _goal_block(v) + _files_block(v))
-        return f'<article class="transition" id="{anchor}">{head}{body}</article>'
+        return (f'{open_tag}{head}<div class="note error">The motion could not be rebuilt from '
+                f'this run directory: {esc(v.error)}. The goal parts and curves still apply.'
+                f'</div>{_goal_block(v)}{_files_block(v)}</article>')
     degenerate = ""
     if v.n_frames <= 1:
         degenerate = ('<div class="note">The best trajectory cuts at its first frame: standing '
                       'still scored best. A larger budget or tighter pose sigmas usually fix '
                       'this.</div>')
-    left = (f'<figure class="preview"><img data-kind="preview" src="{v.preview}" '
-            f'alt="animated preview of '
-            f'{esc(v.name)}: physics and crossfade"><figcaption>Left: the physics clip, right: '
-            f'the crossfade, in sync ({esc(v.preview_format)}, looping). Each plays from 0.5 s '
-            'of the source before the leave time to 0.5 s of the target after the enter time; '
-            'the orange part of the bar is the transition.</figcaption></figure>')
-    left += _goal_block(v)
+    left = _preview_block(v) + _goal_block(v)
     right = _metrics_block(v) + _files_block(v)
-    strips = "".join(
+    return (f'{open_tag}{head}{degenerate}<div class="grid2"><div>{left}</div><div>{right}'
+            f'</div></div><h4>Filmstrips</h4><div class="strips">{_strips(v)}</div></article>')
+
+
+def _card_head(v: TransitionView) -> str:
+    r = v.row or {}
+    where = value_label(r["vary"], r["value"])
+    if r["schedule"] != "single":
+        where = f'{r["schedule"]} · {where}'
+    pills = [f'<span class="pill key">best f = {num(r["best_fitness"], "{:.4f}")}</span>',
+             f'<span class="pill">{esc(where)} · {esc(r["sampler"])} #{int(r["repeat"])}</span>']
+    if math.isfinite(v.duration):
+        pills.append(f'<span class="pill">{v.duration:.2f} s · {v.n_frames} frames</span>')
+    return f'<div class="thead"><h3>{_title(v)}</h3>{"".join(pills)}</div>'
+
+
+def _preview_block(v: TransitionView) -> str:
+    return (f'<figure class="preview"><img data-kind="preview" src="{v.preview}" '
+            f'alt="animated preview of {esc(v.name)}: physics and crossfade"><figcaption>'
+            f'Left: the physics clip, right: the crossfade, in sync ({esc(v.preview_format)}, '
+            'looping). Each plays from 0.5 s of the source before the leave time to 0.5 s of '
+            'the target after the enter time; the orange part of the bar is the transition.'
+            '</figcaption></figure>')
+
+
+def _strips(v: TransitionView) -> str:
+    return "".join(
         f'<div class="strip"><p class="label">{esc(lab)} <em>{esc(det)} view</em></p>'
         f'<img data-kind="filmstrip" data-clip="{esc(clip)}" data-view="{esc(det)}" '
         f'src="{uri}" alt="{esc(lab)} filmstrip, {esc(det)} view"></div>'
         for clip, lab, det, uri in v.strips)
-    return (f'<article class="transition" id="{anchor}" data-transition="{esc(v.name)}">'
-            f'{head}{degenerate}'
-            f'<div class="grid2"><div>{left}</div><div>{right}</div></div>'
-            f'<h4>Filmstrips</h4><div class="strips">{strips}</div></article>')
 
 
 def _metrics_block(v: TransitionView) -> str:
     phys, cross = v.metrics.get("physics"), v.metrics.get("crossfade")
     if phys is None or cross is None:
         return ""
+    sim = v.metrics.get("simulated")
     rows, attrs = [], []
     for attr, label, unit, fmt in METRIC_ROWS:
         a, b = getattr(phys, attr), getattr(cross, attr)
+        s = getattr(sim, attr) if sim is not None else float("nan")
         ca, cb = _better(a, b)
         rows.append([f'{esc(label)} <span class="unit">{esc(unit)}</span>',
                      f'<span class="{ca}">{num(a, fmt)}</span>',
-                     f'<span class="{cb}">{num(b, fmt)}</span>'])
-        attrs.append({"metric": attr, "physics": repr(float(a)), "crossfade": repr(float(b))})
-    note = ('<p class="caption">Lower is better; green marks the better clip. Foot sliding: '
-            'horizontal speed of a foot within 2 cm of the ground (– = no foot contact). '
-            'End-pose error: the physics clip is measured at the cut, before its final 0.2 s '
-            'blend onto the goal pose; the crossfade ends on it by construction. Velocity '
-            'jumps: mean bone velocity change at each seam. Jerk at 30 fps.</p>')
+                     f'<span class="{cb}">{num(b, fmt)}</span>',
+                     f'<span class="muted">{num(s, fmt)}</span>'])
+        attrs.append({"metric": attr, "physics": repr(float(a)), "crossfade": repr(float(b)),
+                      "simulated": repr(float(s))})
+    note = ('<p class="caption">Lower is better; green marks the better of the physics clip '
+            'and the crossfade. <i>Physics before blend</i>: the physics clip without its last '
+            '0.2 s, where it is blended onto the goal pose (what the simulation alone did). Foot '
+            'sliding: horizontal speed of a foot within 2 cm of the ground (– = no contact). '
+            'End-pose error: the physics clip is measured at the cut, before the blend; the '
+            'crossfade ends on the goal by construction. Velocity jumps: mean bone velocity '
+            'change at each seam. Jerk at 30 fps.</p>')
     return ("<h4>Best clip vs crossfade</h4>"
-            + table(["metric", "physics", "crossfade"], rows, numeric=(1, 2), row_attrs=attrs,
-                    cls="metrics-table") + note)
+            + table(["metric", "physics", "crossfade", "physics before blend"], rows,
+                    numeric=(1, 2, 3), row_attrs=attrs, cls="metrics-table") + note)
 
 
 def _better(a: float, b: float, tol: float = 1e-9) -> tuple[str, str]:
@@ -170,6 +217,7 @@ def _table_row(panel: Panel, r: TableRow, first: bool, best, target: float,
 
 
 def health_section(h: Health, manifest_text: str, renderer: str) -> str:
+    """Run health: summary cards, runs by status and reason, failures, workers, versions."""
     items = [(f"{h.runs_ok}/{h.runs_total}", "runs ok", False),
              (str(h.runs_failed), "runs failed", h.runs_failed > 0),
              (f"{h.evaluations:,}", "evaluations", False),
@@ -186,17 +234,25 @@ def health_section(h: Health, manifest_text: str, renderer: str) -> str:
         out += ["<h4>Discarded samples</h4>",
                 table(["status", "samples"], [[esc(k), f"{v:,}"] for k, v in
                                               sorted(h.discarded.items())], numeric=(1,))]
-    if len(h.failed_runs):
-        fr = h.failed_runs.head(100)
-        out += ["<h4>Failed runs</h4>", table(
-            ["transition", "schedule", "step", "sampler", "repeat", "run", "reason"],
-            [[esc(x.transition), esc(x.schedule), str(x.step), esc(x.sampler), str(x.repeat), f"<code>{esc(x.run_id)}</code>", esc(x.reason)]
-             for x in fr.itertuples()], cls="failed-table")]
-    out += ["<h4>Workers</h4>", '<p class="muted">' + (", ".join(esc(w) for w in h.workers)
-                                                     or "none recorded") + "</p>",
-            "<h4>Versions</h4>", table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions],
-                                       cls="versions-table"),
+    out.append(_failed_runs(h))
+    workers = ", ".join(esc(w) for w in h.workers) or "none recorded"
+    out += [f'<h4>Workers</h4><p class="muted">{workers}</p>', "<h4>Versions</h4>",
+            table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions],
+                  cls="versions-table"),
             f'<p class="caption">Pictures: {esc(renderer)}.</p>',
             "<h4>Manifest</h4><details><summary>manifest.resolved.toml</summary>"
             f'<pre id="manifest">{esc(manifest_text) or "not found"}</pre></details>']
     return "".join(out)
+
+
+def _failed_runs(h: Health, limit: int = 100) -> str:
+    if not len(h.failed_runs):
+        return ""
+    rows = [[esc(x.transition), esc(x.schedule), str(x.step), esc(x.sampler), str(x.repeat),
+             f"<code>{esc(x.run_id)}</code>", esc(x.reason)]
+            for x in h.failed_runs.head(limit).itertuples()]
+    more = (f'<p class="caption">… and {len(h.failed_runs) - limit} more (runs.parquet).</p>'
+            if len(h.failed_runs) > limit else "")
+    return ("<h4>Failed runs</h4>" + table(["transition", "schedule", "step", "sampler",
+                                             "repeat", "run", "reason"], rows,
+                                            cls="failed-table") + more)

@@ -71,10 +71,15 @@ def stack_curves(curves: list[np.ndarray]) -> np.ndarray:
 
 
 def build_panels(runs: pd.DataFrame, curves: dict[str, np.ndarray]) -> list[Panel]:
-    """Panels in (schedule, transition, step) order from runs.parquet and the curves."""
+    """Panels from runs.parquet and the curves, in the manifest's order (first run_order of each
+    (schedule, transition), then step)."""
     panels = []
     keys = ["schedule", "transition", "step"]
-    for (schedule, transition, step), g in runs.groupby(keys, sort=True):
+    if "run_order" not in runs:
+        runs = runs.assign(run_order=np.arange(len(runs)))
+    first = runs.groupby(["schedule", "transition"])["run_order"].transform("min")
+    runs = runs.assign(_first=first).sort_values(["_first", "step", "run_order"], kind="stable")
+    for (schedule, transition, step), g in runs.groupby(keys, sort=False):
         series = []
         for sampler in sorted(g["sampler"].unique(), key=sampler_sort_key):
             s = g[g["sampler"] == sampler]

@@ -10,10 +10,16 @@ End-pose error: the shipped physics clip ends exactly on the goal pose by constr
 final blend), so its end-pose error is measured on the *simulated* pose at the cut, before the
 blend, i.e. how close the physics got; the crossfade ends on the goal pose by construction
 (its value is 0 up to rounding).
+
+Besides the shipped clip ("physics") and the crossfade, the metrics are also given for the
+physics clip's frames *before* its final blend ("simulated"): the blend moves a body that fell
+short of the goal onto it kinematically, so sliding, penetration and jerk it introduces show up
+as the difference between the two (no "clip -> target" seam: that part has none).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,7 +71,8 @@ class Motion:
 
     physics, crossfade: (F, 7 + J) frames of the two clips (same F). before, after: (C, 7 + J)
     source frames before the leave time and (placed) target frames after the enter time.
-    kin/metrics: per clip name ("physics", "crossfade"). heading: the start heading (rad).
+    kin: per clip ("physics", "crossfade"); metrics: also "simulated" (the physics clip before
+    its final blend) when it has 2 or more such frames. heading: the start heading (rad).
     """
 
     rig: object
@@ -112,7 +119,8 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS,
                                   for k in range(1, c + 1)]))
     m = Motion(problem.rig, spec, fps, np.asarray(clip.qpos), cross, before, after,
                heading(problem.start.qpos), float(result.t_max if result.ok else 0.0))
-    _measure(m, cut_qpos, goal_q, src.sample(spec.source.at), place.apply(tgt.sample(spec.target.at)))
+    enter = place.apply(tgt.sample(spec.target.at))
+    _measure(m, cut_qpos, goal_q, src.sample(spec.source.at), enter)
     return m
 
 
@@ -130,6 +138,22 @@ def _measure(m: Motion, cut_qpos: np.ndarray, goal_q: np.ndarray, src_q: np.ndar
         m.metrics[name] = clip_metrics(body_pos=kin.body_pos, foot_points=kin.foot_points,
                                        lowest_z=kin.lowest_z, fps=m.fps, end_body_pos=end,
                                        goal_body_pos=goal, before=before, after=after)
+    n = unblended_frames(len(m.physics), m.fps)
+    if n >= 2:
+        k = m.kin["physics"]
+        sim = clip_metrics(body_pos=k.body_pos[:n], foot_points=k.foot_points[:n],
+                           lowest_z=k.lowest_z[:n], fps=m.fps, end_body_pos=cut,
+                           goal_body_pos=goal, before=before, after=after)
+        m.metrics["simulated"] = dataclasses.replace(sim, seam_out=float("nan"))
+
+
+def unblended_frames(n_frames: int, fps: float) -> int:
+    """How many leading frames of a transition clip the final blend leaves untouched."""
+    from pipeline.motion.trajectory import BLEND_TIME
+
+    end = (n_frames - 1) / fps
+    times = np.arange(n_frames) / fps
+    return int(np.sum(times <= end - min(BLEND_TIME, end) + 1e-9)) if n_frames > 1 else 0
 
 
 def describe_failure(exc: BaseException) -> str:
