@@ -1,4 +1,11 @@
-"""End to end: the report of a tiny real run (``conftest.report``), read back as HTML."""
+"""End to end: a tiny real run directory (the real pipeline on Ray, in a subprocess) and its
+report (``python -m pipeline report`` in a process that must not import Ray), read back as HTML.
+
+Module-scoped fixtures (kept here rather than in a conftest.py, so this folder adds no
+top-level ``conftest`` module next to the others): one run of a 2-value sigma.J sweep,
+sequential vs independent, 2 repeats, 40 samples per run (8 runs). About 25 s on 2 cores, most
+of it Ray's start-up.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,7 @@ import base64
 import ctypes.util
 import io
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -16,6 +24,85 @@ from pathlib import Path
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
+
+TINY_MANIFEST = """
+name = "tiny-report"
+description = "stand -> crouch, sJ 200 -> 60, sequential vs independent (report tests)"
+rig = "humanoid30"
+seed = 3
+
+[defaults]
+samples = 40
+random_samples = 10
+batch_size = 20
+control_points = 3
+sigma = { P = 0.2, R = 0.2, V = 0.4, J = 100.0, D = 1.0 }
+
+[states.stand]
+clip = "stand"
+at = 1.0
+
+[states.crouch]
+clip = "crouch"
+at = 0.0
+
+[[transitions]]
+from = "stand"
+to = "crouch"
+footsteps = 1
+
+[[schedules]]
+name = "jerk"
+vary = "sigma.J"
+values = [200, 60]
+samplers = ["sequential", "independent"]
+repeats = 2
+"""
+
+REPORT_NO_RAY = (
+    "import sys\n"
+    "from pipeline.cli import main\n"
+    "rc = main(['report', sys.argv[1], '--quiet'])\n"
+    "assert 'ray' not in sys.modules, 'the report imported ray'\n"
+    "sys.exit(rc)\n"
+)
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _run(cmd: list[str], cwd: Path, timeout: float) -> subprocess.CompletedProcess:
+    # the checkout first on the path: an editable install made before reports/ had an
+    # __init__.py would otherwise see it as an empty namespace package
+    path = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p)
+    env = dict(os.environ, PYTHONPATH=path)
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    if proc.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd[:4])} failed ({proc.returncode}):\n"
+                             f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    """A real run directory of the tiny manifest (no report yet)."""
+    base = tmp_path_factory.mktemp("report-run")
+    manifest = base / "tiny.toml"
+    manifest.write_text(TINY_MANIFEST)
+    out = base / "run"
+    _run([sys.executable, "-m", "pipeline", "run", str(manifest), "--out", str(out),
+          "--workers", "2", "--no-report", "--no-export"], base, timeout=600)
+    assert (out / "runs.parquet").is_file()
+    return out
+
+
+@pytest.fixture(scope="module")
+def report(tiny_run) -> tuple[Path, str, str]:
+    """(run_dir, html text, command stdout) after ``python -m pipeline report``."""
+    proc = _run([sys.executable, "-c", REPORT_NO_RAY, str(tiny_run)], tiny_run, timeout=600)
+    page = tiny_run / "report" / "index.html"
+    return tiny_run, page.read_text(encoding="utf-8"), proc.stdout
+
 
 CHROMIUM = Path("/usr/bin/chromium")
 METRICS = ("foot_sliding", "ground_penetration", "end_pose_error", "seam_in", "seam_out", "jerk")
@@ -253,3 +340,26 @@ def test_a_copied_run_directory_renders_the_same_tables(report, tmp_path):
     ta = [panel_table(p)[0] for p in build_panels(a.runs, a.curves)]
     tb = [panel_table(p)[0] for p in build_panels(b.runs, b.curves)]
     assert ta == tb
+
+
+def test_a_run_directory_whose_clips_are_gone_still_reports(report, tmp_path):
+    """Moved to a machine without the source clip files: the card says so, the rest stays."""
+    import pyarrow as pa
+
+    from reports import render_report
+
+    copy = tmp_path / "moved"
+    shutil.copytree(report[0], copy, ignore=shutil.ignore_patterns("report"))
+    table = pq.read_table(copy / "runs.parquet")
+    specs = [s.replace('"clip":"crouch"', '"clip":"/nonexistent/crouch.toml"')
+             for s in table.column("spec_json").to_pylist()]
+    i = table.schema.get_field_index("spec_json")
+    pq.write_table(table.set_column(i, "spec_json", pa.array(specs, pa.string())),
+                   copy / "runs.parquet")
+    text = render_report(copy, raw=True, renderer="skeleton").read_text()
+    page = Page(text)
+    assert not page.unbalanced
+    assert "could not be rebuilt" in text and "crouch.toml" in text
+    assert page.find("div", data_kind="goal-parts")
+    assert page.find("table", **{"class": "sampler-table"})
+    assert "<b>raw</b>" in text and not page.find("img", data_kind="filmstrip")
