@@ -81,21 +81,10 @@ def _add_looks(ms, feet: set[str]) -> None:
 
 
 def _add_obstacles(ms, environment) -> None:
-    """Boxes as in the simulation; meshes through the scene module when it offers the helper."""
-    import mujoco
-
+    """Boxes and meshes exactly as the simulation builds them."""
     from pipeline.motion import scene
 
-    for i, box in enumerate(environment.boxes):
-        h = np.radians(box.yaw) / 2
-        ms.worldbody.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                              size=list(box.size), pos=list(box.pos),
-                              quat=[float(np.cos(h)), 0.0, 0.0, float(np.sin(h))],
-                              rgba=[0.62, 0.56, 0.5, 1.0])
-    add_mesh = getattr(scene, "_add_mesh", None)
-    for i, prop in enumerate(environment.meshes):
-        if add_mesh is not None:
-            add_mesh(ms, ms.worldbody, i, prop)
+    scene.add_obstacles(ms, environment)
 
 
 def render_job(job: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -109,7 +109,9 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS,
     cut_qpos = rollout.qpos[result.i_max if result.ok else 0]
     src = load_clip(spec.source.clip, rig=spec.rig, bone_map=dict(spec.source.bone_map) or None)
     tgt = load_clip(spec.target.clip, rig=spec.rig, bone_map=dict(spec.target.bone_map) or None)
-    goal_q = problem.goal.state.qpos
+    # the physics clip ends on the target's first frame where it anchored it (trajectory.py);
+    # the crossfade and the target's continuation are placed the same way, so all share one end
+    goal_q = np.asarray(clip.qpos[-1])
     place = Placement.between(tgt.sample(spec.target.at), goal_q)
     n = clip.n_frames
     cross = crossfade_frames(src, spec.source.at, tgt, spec.target.at, place, n, fps)

@@ -64,7 +64,8 @@ def preview_clip(problem, transition: Clip, *, context: float = CONTEXT_S
     n_head = int(np.floor(min(context, target.duration - spec.target.at) * fps + 1e-9))
     head = np.array([target.sample(spec.target.at + k / fps) for k in range(1, n_head + 1)])
     if n_head:
-        head = _place(head, target.sample(spec.target.at), problem.goal.state.qpos)
+        # the transition ends on the target's first frame as the transition anchored it
+        head = _place(head, target.sample(spec.target.at), transition.qpos[-1])
     parts = [p for p in (tail, transition.qpos, head) if len(p)]
     qpos = np.concatenate(parts)
     qpos[:, 3:7] = _continuous(qpos[:, 3:7])

@@ -35,6 +35,17 @@ def build_model(rig_name: str, environment: Environment = Environment(),
     spec = rig.spec()
     spec.option.timestep = timestep
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    add_obstacles(spec, environment)
+    for bone in rig.bones:
+        spec.add_sensor(name=f"touch_{bone.name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=bone.body,
+                        intprm=[1, 0, 1])  # dataspec=found, reduce none, num=1
+    return spec.compile()
+
+
+def add_obstacles(spec: mujoco.MjSpec, environment: Environment) -> None:
+    """Add the environment's boxes and meshes to ``spec``'s world body (as the simulation
+    sees them; the report's renderer uses this too)."""
     world = spec.worldbody
     for i, box in enumerate(environment.boxes):
         world.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(box.size),
@@ -43,11 +54,6 @@ def build_model(rig_name: str, environment: Environment = Environment(),
                        rgba=[0.45, 0.42, 0.38, 1.0])
     for i, prop in enumerate(environment.meshes):
         _add_mesh(spec, world, i, prop)
-    for bone in rig.bones:
-        spec.add_sensor(name=f"touch_{bone.name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=bone.body,
-                        intprm=[1, 0, 1])  # dataspec=found, reduce none, num=1
-    return spec.compile()
 
 
 def _yaw_quat(yaw_deg: float) -> np.ndarray:

@@ -2,7 +2,16 @@
 
 The cut trajectory (simulated frames up to i_max) resampled at the export frame rate, its last
 ``BLEND_TIME`` seconds blended linearly into the goal pose, so the clip ends exactly on the
-target clip's frame at its enter time (placed by the goal transform).
+target clip's frame at its enter time.
+
+Where that last frame stands (``anchor``):
+
+- ``"achieved"`` (default): the target's pose and heading as the goal transform places them,
+  but at the ground position (x, y) the simulated character actually reached at the cut. The
+  target clip then continues from where the character is, as an engine playing it with root
+  motion does. The root goal's residual (mu_R) is not dragged away in the blend: dragging a
+  body 0.2 m in 0.2 s is 1 m/s of foot sliding, more than any crossfade.
+- ``"goal"``: exactly the goal placement, residual and all (the thesis's literal reading).
 """
 
 from __future__ import annotations
@@ -21,7 +30,21 @@ def blend_weight(t: np.ndarray, end: float, blend: float = BLEND_TIME) -> np.nda
     return np.clip((t - (end - blend)) / blend, 0.0, 1.0)
 
 
-def transition_clip(problem, x: np.ndarray, *, fps: float = 30.0, name: str = "transition") -> Clip:
+ANCHORS = ("achieved", "goal")
+
+
+def end_pose(problem, cut_qpos: np.ndarray, anchor: str = "achieved") -> np.ndarray:
+    """The clip's last frame (7 + J,): the goal pose, anchored as ``anchor`` says."""
+    if anchor not in ANCHORS:
+        raise ValueError(f"anchor must be one of {ANCHORS}, got {anchor!r}")
+    goal = problem.goal.state.qpos.copy()
+    if anchor == "achieved":
+        goal[:2] = cut_qpos[:2]
+    return goal
+
+
+def transition_clip(problem, x: np.ndarray, *, fps: float = 30.0, name: str = "transition",
+                    anchor: str = "achieved") -> Clip:
     """The transition clip for parameters x: frames at ``fps`` Hz from the leave time (t = 0)
     to the cut (t_max, rounded up to a whole frame), ending exactly on the goal pose."""
     rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
@@ -32,12 +55,13 @@ def transition_clip(problem, x: np.ndarray, *, fps: float = 30.0, name: str = "t
     n = int(np.ceil(sim.duration * fps - 1e-9)) + 1
     times = np.arange(n) / fps
     frames = np.array([sim.sample(min(t, sim.duration)) for t in times])
-    goal = problem.goal.state.qpos
+    goal = end_pose(problem, sim.qpos[-1], anchor)
     end = times[-1]
     w = blend_weight(times, end, min(BLEND_TIME, end))
     out = frames + w[:, None] * (goal - frames)
     for i, wi in enumerate(w):
         out[i, 3:7] = quat_slerp(frames[i, 3:7], goal[3:7], float(wi))
     out[-1] = goal
-    notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max}
+    notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
+             "anchor": anchor}
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)

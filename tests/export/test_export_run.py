@@ -9,7 +9,7 @@ import pytest
 
 import pipeline
 from pipeline.cli import main
-from pipeline.clips import Kinematics
+from pipeline.clips import Kinematics, heading_of
 from pipeline.clips.bvh import load_bvh_clip
 from pipeline.clips.gltf import load_gltf_clip
 from pipeline.export import export_run
@@ -72,9 +72,11 @@ def test_exported_transition_round_trips_and_ends_on_the_goal(exported, run_dir,
         err = max(np.abs(kin.body_pos(a) - kin.body_pos(b)).max()
                   for a, b in zip(back.qpos, clip.qpos))
         assert err < 1e-4
+        # the goal pose, height and heading, at the ground position reached ("achieved" anchor)
         goal = problem.goal.state.qpos
-        np.testing.assert_allclose(back.qpos[-1, :3], goal[:3], atol=1e-4)
+        np.testing.assert_allclose(back.qpos[-1, 2], goal[2], atol=1e-4)
         np.testing.assert_allclose(back.qpos[-1, 7:], goal[7:], atol=1e-4)
+        assert heading_of(back.qpos[-1]) == pytest.approx(heading_of(goal), abs=1e-4)
 
 
 def test_preview_is_source_tail_transition_target_head(exported, run_dir):

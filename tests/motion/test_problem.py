@@ -128,3 +128,20 @@ def test_unknown_rig_suggests_the_nearest():
     with pytest.raises(RigError, match="humanoid30"):
         build_problem(TransitionSpec(source=ClipState("stand", 1.0), target=ClipState("crouch"),
                                      rig="humanoid31"))
+
+
+def test_transition_clip_ends_on_the_goal_pose(stand_crouch):
+    from pipeline.clips import heading_of
+    from pipeline.motion.trajectory import transition_clip
+
+    x = stand_crouch.initial_guess()
+    goal = stand_crouch.goal.state.qpos
+    strict = transition_clip(stand_crouch, x, fps=30, anchor="goal")
+    assert np.array_equal(strict.qpos[-1], goal)
+    achieved = transition_clip(stand_crouch, x, fps=30)
+    rollout = stand_crouch.simulate(x[None])[0]
+    cut = rollout.qpos[stand_crouch.score(rollout).i_max]
+    assert np.array_equal(achieved.qpos[-1, 2:], goal[2:])
+    assert np.array_equal(achieved.qpos[-1, :2], cut[:2])
+    assert heading_of(achieved.qpos[-1]) == pytest.approx(heading_of(goal))
+    assert achieved.qpos[0] == pytest.approx(stand_crouch.start.qpos)
