@@ -1,6 +1,6 @@
 """``python -m pipeline bench scaling``: pipeline evaluations/s with 1 and with 2 Ray workers.
 
-Runs the same small manifest (``manifests/bench-scaling.toml``: 16 independent runs of 96
+Runs the same small manifest (``manifests/bench-scaling.toml``: 32 independent runs of 64
 evaluations) in a fresh embedded Ray session with 1 worker, then with 2, and prints each
 session's evaluations/s, their ratio, and the share of worker CPU time spent inside the
 problem's ``evaluate_batch`` (summed over the runs of the 2-worker session: ``eval_cpu_s /
@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the workload (default: manifests/bench-scaling.toml)")
     parser.add_argument("--scale", type=float, default=1.0, metavar="F",
                         help="scale the workload's budgets and repeats")
+    parser.add_argument("--rounds", type=int, default=1, metavar="N",
+                        help="measure 1 and 2 workers N times, alternating, and keep each "
+                             "one's fastest round (for a machine shared with other jobs)")
 
 
 def _warm_up(spec, workers: int) -> None:
@@ -78,10 +81,11 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.manifest import load_manifest
 
     manifest = load_manifest(args.manifest, scale=args.scale)
-    results = {}
-    for workers in (1, 2):
+    results: dict[int, dict[str, float]] = {}
+    for workers in [1, 2] * max(args.rounds, 1):
         r = measure(manifest, workers)
-        results[workers] = r
+        if workers not in results or r["evals_per_s"] > results[workers]["evals_per_s"]:
+            results[workers] = r
         print(f"workers {workers}: {r['evaluations']} evaluations in {r['wall_s']:.1f} s = "
               f"{r['evals_per_s']:.1f} evals/s; {100 * r['eval_cpu_share']:.1f}% of worker CPU "
               f"in evaluate; workers got {100 * r['cpu_util']:.0f}% of their cores", flush=True)
