@@ -33,3 +33,9 @@ class Bowl:
 @pytest.fixture
 def bowl():
     return Bowl()
+
+
+@pytest.fixture
+def make_bowl():
+    """``Bowl`` itself, for tests that need several (test modules must not import conftest)."""
+    return Bowl

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import Bowl
 
 from pipeline.samplers import SamplerConfig, make_sampler, optimize
 
@@ -40,8 +39,7 @@ def test_greedy_branch_mutates_the_frozen_best_with_a_small_step(bowl):
     assert np.all(np.abs(X - best) < 0.06)  # 6 sigma of greedy_sigma = 0.01
 
 
-def test_stale_sample_is_returned_unchanged_exactly_once():
-    bowl = Bowl()
+def test_stale_sample_is_returned_unchanged_exactly_once(bowl):
     cfg = SamplerConfig(n_random=0, p_greedy=0.0, batch_size=8)
     s = make_sampler("sequential", bowl.dim, seed=2, config=cfg)
     old = np.full(bowl.dim, 0.25)
@@ -79,9 +77,9 @@ def test_every_stale_sample_is_reevaluated_at_most_once(sweep):
     assert not s.stale[reeval_ids].any()  # their new weight replaced the old one
 
 
-def test_best_ignores_stale_weights():
+def test_best_ignores_stale_weights(make_bowl):
     s = make_sampler("sequential", 4, seed=4, config=SamplerConfig(n_random=10, batch_size=8))
-    high, low = Bowl(scale=1.0), Bowl(scale=1e-3)
+    high, low = make_bowl(scale=1.0), make_bowl(scale=1e-3)
     s.begin_run(high.initial_guess())
     optimize(high, s, 100)
     assert s.best_fitness > 0.01
@@ -160,8 +158,7 @@ def test_ask_and_tell_are_checked(bowl):
     assert s.n_evaluated == 4 and s.best_fitness == 0.3 and s.max_ask() == 4
 
 
-def test_an_initial_guess_equal_to_a_stale_sample_is_not_asked_again():
-    bowl = Bowl()
+def test_an_initial_guess_equal_to_a_stale_sample_is_not_asked_again(bowl):
     cfg = SamplerConfig(n_random=0, p_greedy=0.0, batch_size=6)
     s = make_sampler("sequential", bowl.dim, seed=10, config=cfg)
     s.begin_run(bowl.initial_guess())
