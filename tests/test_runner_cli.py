@@ -23,7 +23,7 @@ def bad_manifest(tmp_path):
 def test_validate_ok_and_prints_counts(capsys):
     assert main(["validate", str(manifests_dir() / "quickstart.toml"), "--scale", "0.1"]) == 0
     out = capsys.readouterr().out
-    for words in ("transitions  1", "chains       2", "runs         6", "evaluations  720",
+    for words in ("transitions  1", "chains       2", "runs         6", "evaluations  1,200",
                   "CPU estimate", "valid"):
         assert words in out
 
