@@ -74,6 +74,18 @@ def in_process_curves(tiny_manifest):
     return pd.concat(frames).astype({"index": "int32", "kind": str, "status": str})
 
 
+@pytest.fixture(scope="session")
+def store_frames():
+    """``store_frames(run_dir)`` -> (runs, curves) without wall-clock columns (see below)."""
+    return comparable
+
+
+@pytest.fixture(scope="session")
+def curves_match():
+    """``curves_match(run_dir, reference)`` asserts a store's curves equal the reference's."""
+    return assert_curves_match
+
+
 def comparable(run_dir):
     """(runs, curves) of a run directory without wall-clock columns, in a canonical order."""
     from pipeline.store import WALL_COLUMNS, load_curves, load_runs

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 
-from conftest import assert_curves_match
 from pipeline.cli import main
 from pipeline.store import load_curves, load_runs
 
@@ -83,7 +82,8 @@ def cluster():
         shutil.rmtree(temp_dir, ignore_errors=True)
 
 
-def test_cluster_run_matches_in_process(cluster, tiny_manifest, in_process_curves, tmp_path):
+def test_cluster_run_matches_in_process(cluster, tiny_manifest, in_process_curves, curves_match,
+                                        tmp_path):
     out = tmp_path / "run"
     assert main(["run", str(tiny_manifest), "--out", str(out), "--address", cluster,
                  "--no-export", "--no-report"]) == 0
@@ -91,4 +91,4 @@ def test_cluster_run_matches_in_process(cluster, tiny_manifest, in_process_curve
     assert len(runs) == 4 and set(runs["status"]) == {"ok"}
     assert (runs["cluster_cpus"] == 2).all()
     assert len(load_curves(out)) == 96
-    assert_curves_match(out, in_process_curves)
+    curves_match(out, in_process_curves)

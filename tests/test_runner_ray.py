@@ -8,7 +8,6 @@ import shutil
 import pandas as pd
 import pytest
 
-from conftest import assert_curves_match, comparable
 from pipeline.cli import main
 from pipeline.manifest import load_manifest
 from pipeline.paths import builtin_clips_dir
@@ -54,8 +53,8 @@ def test_store_contents(reference):
     assert load_manifest(reference / "manifest.resolved.toml").name == "tiny"
 
 
-def test_results_do_not_depend_on_workers(reference, in_process_curves):
-    assert_curves_match(reference, in_process_curves)
+def test_results_do_not_depend_on_workers(reference, in_process_curves, curves_match):
+    curves_match(reference, in_process_curves)
 
 
 def test_rerun_skips_finished_runs(reference, tiny_manifest):
@@ -66,7 +65,7 @@ def test_rerun_skips_finished_runs(reference, tiny_manifest):
 
 
 def test_interrupt_then_resume_gives_the_identical_store(ray_embedded, reference, tiny_manifest,
-                                                         tmp_path):
+                                                         store_frames, tmp_path):
     out = tmp_path / "run"
     seen = []
 
@@ -79,8 +78,8 @@ def test_interrupt_then_resume_gives_the_identical_store(ray_embedded, reference
     assert first.interrupted and 2 <= len(load_runs(out)) < 4
     second = run_manifest(load_manifest(tiny_manifest), out)
     assert not second.interrupted and second.runs_skipped == len(load_runs(out)) - second.runs_done
-    want_runs, want_curves = comparable(reference)
-    got_runs, got_curves = comparable(out)
+    want_runs, want_curves = store_frames(reference)
+    got_runs, got_curves = store_frames(out)
     pd.testing.assert_frame_equal(got_runs, want_runs)
     pd.testing.assert_frame_equal(got_curves, want_curves)
     assert seen[-1].runs_done == 2 and seen[0].runs_total == 4
