@@ -14,7 +14,6 @@ from pipeline.paths import builtin_clips_dir
 from pipeline.runner import run_manifest
 from pipeline.store import CURVES_SCHEMA, RUNS_SCHEMA, load_curves, load_runs
 
-SYNTH = "pipeline.runner.synthetic:build_problem"
 
 
 @pytest.fixture(scope="module")
@@ -85,10 +84,7 @@ def test_interrupt_then_resume_gives_the_identical_store(ray_embedded, reference
     assert seen[-1].runs_done == 2 and seen[0].runs_total == 4
 
 
-def test_failed_run_is_recorded_and_exit_1(ray_embedded, tmp_path):
-    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "fail.toml")
-    manifest = tmp_path / "m.toml"
-    manifest.write_text("""
+FAILING = """
 name = "failing"
 [defaults]
 samples = 16
@@ -100,19 +96,41 @@ clip = "stand"
 [states.crouch]
 clip = "crouch"
 [states.broken]
-clip = "fail.toml"
+clip = "broken.toml"
 [[transitions]]
 from = "stand"
 to = "crouch"
 [[transitions]]
 from = "stand"
 to = "broken"
-""")
+"""
+
+
+def test_failed_run_is_recorded_and_the_others_continue(ray_embedded, tmp_path):
+    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "broken.toml")
+    manifest = tmp_path / "m.toml"
+    manifest.write_text(FAILING)
+    loaded = load_manifest(manifest)  # the clip is valid when the manifest is read ...
+    (tmp_path / "broken.toml").write_text("keys = 3\n")  # ... and broken when a worker loads it
     out = tmp_path / "run"
-    code = main(["run", str(manifest), "--out", str(out), "--problem-factory", SYNTH,
-                 "--no-export", "--no-report"])
+    summary = run_manifest(loaded, out)
     runs = load_runs(out).set_index("transition")
-    assert code == 1
+    assert summary.runs_failed == 1 and summary.runs_done == 2
     assert runs.loc["stand-crouch", "status"] == "ok"
     assert runs.loc["stand-broken", "status"] == "failed"
-    assert "synthetic failure" in runs.loc["stand-broken", "reason"]
+    assert "broken.toml" in runs.loc["stand-broken", "reason"]
+
+
+def test_cli_exits_1_when_a_run_fails(ray_embedded, tmp_path):
+    """A mesh obstacle that exists (so the manifest is valid) but holds no mesh: every run
+    records the failure, and ``run`` exits 1."""
+    (tmp_path / "wall.obj").write_text("# not a mesh\n")
+    manifest = tmp_path / "m.toml"
+    manifest.write_text(FAILING.split("[states.broken]")[0]
+                        + '[[transitions]]\nfrom = "stand"\nto = "crouch"\n'
+                        + '[[environment.meshes]]\npath = "wall.obj"\n')
+    out = tmp_path / "run"
+    code = main(["run", str(manifest), "--out", str(out), "--no-export", "--no-report"])
+    runs = load_runs(out)
+    assert code == 1
+    assert list(runs["status"]) == ["failed"] and "wall.obj" in runs["reason"].iloc[0]

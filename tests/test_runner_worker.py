@@ -15,7 +15,6 @@ from pipeline.runner.records import curve_columns, run_row
 from pipeline.runner.worker import execute_run
 from pipeline.store import RUNS_SCHEMA
 
-SYNTH = "pipeline.runner.synthetic:build_problem"
 TINY = """
 name = "tiny"
 seed = 1
@@ -47,15 +46,15 @@ def tiny_chains(tmp_path, crouch: str = "crouch"):
     return expand(load_manifest(path))
 
 
-def run_chain(chain, factory=SYNTH):
+def run_chain(chain):
     outs, state = [], None
     for job in chain.runs:
-        out, state = execute_run(job, state, factory)
+        out, state = execute_run(job, state)
         outs.append(out)
     return outs
 
 
-def test_synthetic_runs_are_deterministic_and_chain(tmp_path):
+def test_runs_are_deterministic_and_chain(tmp_path):
     seq = tiny_chains(tmp_path)[0]
     a, b = run_chain(seq), run_chain(seq)
     for x, y in zip(a, b):
@@ -68,7 +67,7 @@ def test_synthetic_runs_are_deterministic_and_chain(tmp_path):
 
 def test_rows_fit_the_store_schema(tmp_path):
     job = tiny_chains(tmp_path)[0].runs[0]
-    out, _ = execute_run(job, None, SYNTH)
+    out, _ = execute_run(job, None)
     row = run_row(job, out, best_path="best/x.npy", checkpoint_path="", cluster_cpus=2)
     assert set(row) == set(RUNS_SCHEMA.names)
     cols = curve_columns(job, out)
@@ -77,11 +76,12 @@ def test_rows_fit_the_store_schema(tmp_path):
 
 
 def test_failures_become_failed_outcomes(tmp_path):
-    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "fail.toml")
-    seq = tiny_chains(tmp_path, "fail.toml")[0]
-    out, state = execute_run(seq.runs[0], None, SYNTH)
-    assert out.status == "failed" and "synthetic failure" in out.reason and state is None
-    out, _ = execute_run(tiny_chains(tmp_path)[0].runs[1], None, SYNTH)
+    shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "gone.toml")
+    seq = tiny_chains(tmp_path, "gone.toml")[0]  # valid when the manifest was read ...
+    (tmp_path / "gone.toml").write_text("keys = 3\n")  # ... broken when the worker loads it
+    out, state = execute_run(seq.runs[0], None)
+    assert out.status == "failed" and "gone.toml" in out.reason and state is None
+    out, _ = execute_run(tiny_chains(tmp_path)[0].runs[1], None)
     assert out.status == "failed" and "did not finish" in out.reason
 
 

@@ -32,7 +32,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
     parser.add_argument("--verbose", "-v", action="store_true",
                         help="print a line for every finished run")
-    parser.add_argument("--problem-factory", default=None, help=argparse.SUPPRESS)  # tests
 
 
 class ProgressView:
@@ -134,9 +133,7 @@ def run(args: argparse.Namespace) -> int:
     with ProgressView(console, verbose=args.verbose) as view:
         summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
                                force=args.force, progress_fn=view.update,
-                               keep_checkpoints=args.keep_checkpoints,
-                               **({"factory": args.problem_factory}
-                                  if args.problem_factory else {}))
+                               keep_checkpoints=args.keep_checkpoints)
     view.print_summary(summary, out)
     if summary.interrupted:
         console.print(f"interrupted: re-run the same command to resume {out}")

@@ -73,6 +73,9 @@ def _add_mesh(spec: mujoco.MjSpec, world, index: int, prop: MeshProp) -> None:
         raise ConfigError(f"cannot read mesh: {exc}", field="environment.meshes.path",
                           source=str(path)) from None
     verts = np.asarray(mesh.vertices, dtype=float) * prop.scale
+    if len(verts) < 4 or len(mesh.faces) < 4:
+        raise ConfigError("mesh has no volume (fewer than 4 vertices or faces)",
+                          field="environment.meshes.path", source=str(path))
     if path.suffix.lower() in (".glb", ".gltf"):  # glTF is Y up; the scene is Z up
         verts = verts[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0])
     mesh = trimesh.Trimesh(verts, mesh.faces, process=True)
