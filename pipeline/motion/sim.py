@@ -69,6 +69,7 @@ class BatchSimulator:
         self._xpos, self._cvel = b.bind("xpos"), b.bind("cvel")
         self._com, self._sensor = b.bind("subtree_com"), b.bind("sensordata")
         self._forcerange = b.expand("actuator_forcerange")
+        self._prefix = [np.arange(k, dtype=np.int32) for k in range(capacity + 1)]
         ids = [model.body(bone.body).id for bone in rig.bones]
         if ids != list(range(ids[0], ids[0] + len(ids))):
             raise ValueError("rig bones must be contiguous MuJoCo bodies in id order")
@@ -101,8 +102,8 @@ class BatchSimulator:
         failed: dict[int, str] = {}
         running = np.searchsorted(-last, -np.arange(int(last[0]) + 1), side="right")
         for step, k in enumerate(running.tolist()):
-            ids = np.arange(k) if not failed else np.array(
-                [i for i in range(k) if i not in failed], dtype=np.int64)
+            ids = self._prefix[k] if not failed else np.array(
+                [i for i in range(k) if i not in failed], dtype=np.int32)
             if ids.size == 0:
                 break
             self._ctrl[:k] = targets[step, :k]
@@ -142,7 +143,12 @@ class BatchSimulator:
 
     def _step(self, ids, step: int, failed: dict[int, str]) -> None:
         try:
-            self.batch.step(ids)
+            if ids is None or ids.dtype == np.int32:
+                # ids are sorted, unique, in range and int32 by construction: skip the public
+                # wrapper's re-validation, which costs as much as a tenth of a physics step
+                self.batch._check(ids, self.batch._b.step(ids, 1, 0))
+            else:
+                self.batch.step(ids)
         except SimulationError as exc:  # those simulations kept their state; drop them
             for i in exc.ids:
                 failed[int(i)] = (f"MuJoCo error at t={step * self.model.opt.timestep:.4f}s: "
