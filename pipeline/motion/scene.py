@@ -20,9 +20,10 @@ from pipeline.errors import ConfigError
 from pipeline.motion.spec import Environment, MeshProp
 from pipeline.rig import Rig, load_rig
 
-# 1/240 s: four physics steps per 60 Hz goal frame. Measured on stand -> crouch: stable with the
-# implicitly damped position servos, ground contacts and 100 N m limits, while 1/120 s let feet
-# jitter on contact; 1/480 s costs twice as much for no change the goals can see.
+# 1/240 s: four physics steps per 60 Hz goal frame. The position servos' damping is integrated
+# implicitly (implicitfast), so the stiff leg gains stay stable at this step; the contacts'
+# solref time constant (0.01 s) must be at least two timesteps, which 1/120 s would break; a
+# smaller step costs proportionally more. Held poses and the initial guess are tested stable.
 TIMESTEP = 1.0 / 240.0
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 2
 
