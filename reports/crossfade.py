@@ -23,6 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.clips.clip import quat_slerp  # noqa: F401 - re-exported for the crossfade
+from pipeline.clips.state import heading_of as heading
+
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of quaternions (w, x, y, z), broadcasting over leading axes."""
@@ -32,25 +35,6 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def quat_slerp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
-    """Shortest-arc slerp of unit quaternions (4,) at u in [0, 1]."""
-    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    dot = float(np.dot(q0, q1))
-    if dot < 0.0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        q = q0 + u * (q1 - q0)
-        return q / np.linalg.norm(q)
-    theta = np.arccos(min(dot, 1.0))
-    return (np.sin((1 - u) * theta) * q0 + np.sin(u * theta) * q1) / np.sin(theta)
-
-
-def heading(qpos: np.ndarray) -> float:
-    """Yaw (rad) of the root's forward axis (+X) projected on the ground, for one qpos."""
-    w, x, y, z = np.asarray(qpos, float)[3:7]
-    return float(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
 @dataclass(frozen=True)
