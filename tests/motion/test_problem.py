@@ -145,3 +145,14 @@ def test_transition_clip_ends_on_the_goal_pose(stand_crouch):
     assert np.array_equal(achieved.qpos[-1, :2], cut[:2])
     assert heading_of(achieved.qpos[-1]) == pytest.approx(heading_of(goal))
     assert achieved.qpos[0] == pytest.approx(stand_crouch.start.qpos)
+
+
+def test_evaluate_command_prints_the_same_text_twice(capsys):
+    from pipeline.cli import main
+
+    outs = []
+    for _ in range(2):
+        assert main(["evaluate", "--from", "stand", "--to", "crouch"]) == 0
+        outs.append(capsys.readouterr().out)
+    assert outs[0] == outs[1] and "initial guess fitness f = " in outs[0]
+    assert "mu_J" in outs[0] and "mu_D" in outs[0]
