@@ -156,9 +156,10 @@ def pchip(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:
     h = np.diff(times)
     delta = np.diff(values, axis=0) / h[:, None]
     m = _pchip_slopes(h, delta)
+    # per piece, the cubic in s = t - t_k: y_k + m_k s + c2 s^2 + c3 s^3 (Hermite form expanded)
+    hk = h[:, None]
+    c2 = (3 * delta - 2 * m[:-1] - m[1:]) / hk
+    c3 = (m[:-1] + m[1:] - 2 * delta) / hk ** 2
     i = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(h) - 1)
-    u = ((at - times[i]) / h[i])[:, None]
-    hi = h[i][:, None]
-    h00, h10 = (1 + 2 * u) * (1 - u) ** 2, u * (1 - u) ** 2
-    h01, h11 = u ** 2 * (3 - 2 * u), u ** 2 * (u - 1)
-    return h00 * values[i] + h10 * hi * m[i] + h01 * values[i + 1] + h11 * hi * m[i + 1]
+    s = (at - times[i])[:, None]
+    return values[i] + s * (m[i] + s * (c2[i] + s * c3[i]))

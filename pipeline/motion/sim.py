@@ -129,16 +129,19 @@ class BatchSimulator:
         return out
 
     def _padded_controls(self, sched: list[Schedule], n_steps: int):
-        """(n_steps, n, J) targets and (n_steps, n, J, 2) force ranges, each schedule held at
-        its last step past its end (step-major, so one step's rows are contiguous)."""
+        """(n_steps, n, J) targets and (n_steps, n, J, 2) force ranges (step-major, so one
+        step's rows are contiguous). A simulation steps one row past its schedule at most (to
+        record its last frame), so only that one row holds the schedule's last values; rows
+        after it are never read (the running simulations are a prefix) and stay unset."""
         n, J = len(sched), self.model.nu
         targets = np.empty((n_steps, n, J))
         ranges = np.empty((n_steps, n, J, 2))
         for i, s in enumerate(sched):
             m = min(s.n_steps, n_steps)
             targets[:m, i], ranges[:m, i, :, 1] = s.targets[:m], s.limits[:m]
-            targets[m:, i], ranges[m:, i, :, 1] = s.targets[m - 1], s.limits[m - 1]
-        np.negative(ranges[..., 1], out=ranges[..., 0])
+            if m < n_steps:
+                targets[m, i], ranges[m, i, :, 1] = s.targets[m - 1], s.limits[m - 1]
+            np.negative(ranges[:m + 1, i, :, 1], out=ranges[:m + 1, i, :, 0])
         return targets, ranges
 
     def _step(self, ids, step: int, failed: dict[int, str]) -> None:
@@ -184,9 +187,13 @@ class _Recorder:
     def finish(self) -> None:
         """Body linear velocities from cvel, [angular, linear] at the root's subtree com, moved
         to each body origin: v_b = v + w x (x_b - c). One vectorised pass for all frames."""
-        w, v = self.cvel[..., :3], self.cvel[..., 3:]
-        r = self.body_pos - self.com[:, :, None, :]
-        self.body_vel[:] = v + np.cross(w, r)
+        w, r = self.cvel[..., :3], self.body_pos - self.com[:, :, None, :]
+        out = self.body_vel
+        out[:] = self.cvel[..., 3:]
+        # w x r, written out: np.cross costs more in axis handling than in arithmetic here
+        out[..., 0] += w[..., 1] * r[..., 2] - w[..., 2] * r[..., 1]
+        out[..., 1] += w[..., 2] * r[..., 0] - w[..., 0] * r[..., 2]
+        out[..., 2] += w[..., 0] * r[..., 1] - w[..., 1] * r[..., 0]
 
     def finite(self, i: int, n_frames: int) -> bool:
         return bool(np.isfinite(self.qpos[i, :n_frames]).all()
