@@ -47,6 +47,12 @@ CURVE_KEYS = ["run_id", "index", "fitness", "best_so_far", "kind", "status"]
 
 
 @pytest.fixture(scope="session")
+def tiny_manifest_text() -> str:
+    """The text of the tiny manifest, for tests that edit it before writing it."""
+    return TINY_MANIFEST
+
+
+@pytest.fixture(scope="session")
 def tiny_manifest(tmp_path_factory: pytest.TempPathFactory):
     """A 4-run, 96-evaluation stand -> crouch manifest (K = 2) on the real problem."""
     path = tmp_path_factory.mktemp("tiny") / "tiny.toml"

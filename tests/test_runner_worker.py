@@ -15,35 +15,16 @@ from pipeline.runner.records import curve_columns, run_row
 from pipeline.runner.worker import execute_run
 from pipeline.store import RUNS_SCHEMA
 
-TINY = """
-name = "tiny"
-seed = 1
-[defaults]
-samples = 24
-random_samples = 8
-batch_size = 8
-control_points = 2
-[states.stand]
-clip = "stand"
-at = 1.0
-[states.crouch]
-clip = "{crouch}"
-[[transitions]]
-from = "stand"
-to = "crouch"
-footsteps = 1
-[[schedules]]
-name = "jerk"
-vary = "sigma.J"
-values = [200, 20]
-samplers = ["sequential", "independent"]
-"""
 
-
-def tiny_chains(tmp_path, crouch: str = "crouch"):
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY.replace("{crouch}", crouch))
-    return expand(load_manifest(path))
+@pytest.fixture
+def tiny_chains(tmp_path, tiny_manifest_text):
+    """Chains of the shared tiny manifest, its crouch state taken from clip ``crouch``."""
+    def make(crouch: str = "crouch"):
+        path = tmp_path / "tiny.toml"
+        path.write_text(tiny_manifest_text.replace(
+            '[states.crouch]\nclip = "crouch"', f'[states.crouch]\nclip = "{crouch}"'))
+        return expand(load_manifest(path))
+    return make
 
 
 def run_chain(chain):
@@ -54,8 +35,8 @@ def run_chain(chain):
     return outs
 
 
-def test_runs_are_deterministic_and_chain(tmp_path):
-    seq = tiny_chains(tmp_path)[0]
+def test_runs_are_deterministic_and_chain(tiny_chains):
+    seq = tiny_chains()[0]
     a, b = run_chain(seq), run_chain(seq)
     for x, y in zip(a, b):
         assert x.status == "ok" and x.evaluations == 24
@@ -65,8 +46,8 @@ def test_runs_are_deterministic_and_chain(tmp_path):
     assert kinds[0] == "initial" and "reeval" in kinds, "step 1 re-evaluates carried samples"
 
 
-def test_rows_fit_the_store_schema(tmp_path):
-    job = tiny_chains(tmp_path)[0].runs[0]
+def test_rows_fit_the_store_schema(tiny_chains):
+    job = tiny_chains()[0].runs[0]
     out, _ = execute_run(job, None)
     row = run_row(job, out, best_path="best/x.npy", checkpoint_path="", cluster_cpus=2)
     assert set(row) == set(RUNS_SCHEMA.names)
@@ -75,18 +56,18 @@ def test_rows_fit_the_store_schema(tmp_path):
     assert out.eval_cpu_s <= out.cpu_s
 
 
-def test_failures_become_failed_outcomes(tmp_path):
+def test_failures_become_failed_outcomes(tmp_path, tiny_chains):
     shutil.copy(builtin_clips_dir() / "crouch.toml", tmp_path / "gone.toml")
-    seq = tiny_chains(tmp_path, "gone.toml")[0]  # valid when the manifest was read ...
+    seq = tiny_chains("gone.toml")[0]  # valid when the manifest was read ...
     (tmp_path / "gone.toml").write_text("keys = 3\n")  # ... broken when the worker loads it
     out, state = execute_run(seq.runs[0], None)
     assert out.status == "failed" and "gone.toml" in out.reason and state is None
-    out, _ = execute_run(tiny_chains(tmp_path)[0].runs[1], None)
+    out, _ = execute_run(tiny_chains()[0].runs[1], None)
     assert out.status == "failed" and "did not finish" in out.reason
 
 
-def test_real_problem_run(tmp_path):
-    job = tiny_chains(tmp_path)[1].runs[0]  # independent, sigma J 200
+def test_real_problem_run(tiny_chains):
+    job = tiny_chains()[1].runs[0]  # independent, sigma J 200
     out, state = execute_run(job, None)
     assert out.status == "ok", out.reason
     assert out.dim == 68 and out.evaluations == 24 and state is None
@@ -100,8 +81,8 @@ def test_real_problem_run(tmp_path):
     ({0}, set(), [(0, None, False), (1, 0, False), (2, None, False), (3, None, False)]),
     ({0, 1, 3}, {0, 1}, [(2, None, False)]),
 ])
-def test_plan_resumes_from_checkpoints(tmp_path, done, ckpt, expect):
-    chains = tiny_chains(tmp_path)
+def test_plan_resumes_from_checkpoints(done, ckpt, expect, tiny_chains):
+    chains = tiny_chains()
     runs = [r for c in chains for r in c.runs]
     finished = {runs[i].run_id: {"status": "ok"} for i in done}
 
