@@ -98,14 +98,14 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS,
     from pipeline.clips import load_clip
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.motion.trajectory import transition_clip
+    from pipeline.motion.trajectory import clip_of_rollout
 
     spec = spec_from_json(row["spec_json"])
     problem = build_problem(spec)
     x = np.load(root / row["best_path"], allow_pickle=False)
-    clip = transition_clip(problem, x, fps=fps)
     rollout = problem.simulate(np.asarray(x, float)[None])[0]
     result = problem.score(rollout)
+    clip = clip_of_rollout(problem, rollout, result, fps=fps)
     cut_qpos = rollout.qpos[result.i_max if result.ok else 0]
     src = load_clip(spec.source.clip, rig=spec.rig, bone_map=dict(spec.source.bone_map) or None)
     tgt = load_clip(spec.target.clip, rig=spec.rig, bone_map=dict(spec.target.bone_map) or None)

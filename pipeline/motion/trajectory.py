@@ -48,7 +48,13 @@ def transition_clip(problem, x: np.ndarray, *, fps: float = 30.0, name: str = "t
     """The transition clip for parameters x: frames at ``fps`` Hz from the leave time (t = 0)
     to the cut (t_max, rounded up to a whole frame), ending exactly on the goal pose."""
     rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
-    result = problem.score(rollout)
+    return clip_of_rollout(problem, rollout, problem.score(rollout), fps=fps, name=name,
+                           anchor=anchor)
+
+
+def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = "transition",
+                    anchor: str = "achieved") -> Clip:
+    """``transition_clip`` for a rollout already simulated and scored (no second simulation)."""
     i_max = result.i_max if result.ok else 0
     sim = Clip(name, problem.rig.name, 1.0 / problem.frame_dt, rollout.qpos[: i_max + 1])
     # whole frames at fps: the clip lasts the cut time rounded up to a frame
