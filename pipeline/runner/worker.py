@@ -9,7 +9,9 @@ reason; it never escapes (a dead worker is Ray's to retry).
 
 from __future__ import annotations
 
+import functools
 import importlib
+import importlib.metadata
 import os
 import socket
 import time
@@ -123,7 +125,7 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
 
     t0, c0 = time.perf_counter(), time.process_time()
     out = RunOutcome(job.run_id, started_at=time.time(), worker=_worker_id(),
-                     versions=_versions())
+                     versions=dict(_versions()))
     state = None
     try:
         problem = problem_for(job.spec, factory)
@@ -164,13 +166,16 @@ def _worker_id() -> str:
     return f"{host}:{os.getpid()}"
 
 
+@functools.cache
 def _versions() -> dict[str, str]:
+    """Versions of the package, MuJoCo and Ray, read from the installed distributions' metadata
+    (no import: a plain process that never imported Ray would pay a second for it)."""
     import pipeline
 
     out = {"package": pipeline.__version__}
-    for mod in ("mujoco", "ray"):
+    for dist in ("mujoco", "ray"):
         try:
-            out[mod] = importlib.import_module(mod).__version__
-        except Exception:  # not installed on this worker: recorded as ""
-            out[mod] = ""
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:  # not installed on this worker: ""
+            out[dist] = ""
     return out
