@@ -134,3 +134,56 @@ def test_cli_exits_1_when_a_run_fails(ray_embedded, tmp_path):
     runs = load_runs(out)
     assert code == 1
     assert list(runs["status"]) == ["failed"] and "wall.obj" in runs["reason"].iloc[0]
+
+
+class _WorkerKiller:
+    """Kills (SIGKILL) the first Ray worker process seen running a run, from a thread."""
+
+    TITLE = "ray::execute_run"
+
+    def __init__(self):
+        import threading
+
+        self.killed: int | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._hunt, daemon=True)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+    def _hunt(self) -> None:
+        import os
+        import signal
+        from pathlib import Path
+
+        while not self._stop.is_set() and self.killed is None:
+            for proc in Path("/proc").iterdir():
+                try:
+                    title = (proc / "cmdline").read_bytes().split(b"\0")[0].decode()
+                except (OSError, ValueError):
+                    continue
+                if title.startswith(self.TITLE):
+                    os.kill(int(proc.name), signal.SIGKILL)
+                    self.killed = int(proc.name)
+                    return
+            self._stop.wait(0.005)
+
+
+def test_a_killed_worker_is_retried_and_the_store_is_unchanged(ray_embedded, reference,
+                                                                tiny_manifest, store_frames,
+                                                                tmp_path):
+    """A worker process dies mid-run (SIGKILL): Ray runs the task again on another worker, and
+    because runs are deterministic the store equals the undisturbed one, row for row."""
+    out = tmp_path / "run"
+    with _WorkerKiller() as killer:
+        summary = run_manifest(load_manifest(tiny_manifest), out)
+    assert killer.killed is not None, "no worker was seen running a run"
+    assert (summary.runs_done, summary.runs_failed) == (4, 0)
+    assert f"127.0.0.1:{killer.killed}" not in set(load_runs(out)["worker"])
+    for got, want in zip(store_frames(out), store_frames(reference)):
+        pd.testing.assert_frame_equal(got, want)
