@@ -22,8 +22,10 @@ from mujoco.batch import Batch, SimulationError
 from pipeline.rig import Rig
 from pipeline.motion.scene import touch_sensor_index
 
-_BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
-                 int(mujoco.mjtWarning.mjWARN_BADQVEL)]
+# bad qpos, qvel and qacc are consecutive in mjtWarning: a slice is a view, not a fancy-index copy
+_W = mujoco.mjtWarning
+_BAD_WARNINGS = slice(int(_W.mjWARN_BADQPOS), int(_W.mjWARN_BADQACC) + 1)
+assert _BAD_WARNINGS.stop - _BAD_WARNINGS.start == 3  # qpos, qvel, qacc and nothing else
 
 
 @dataclass(frozen=True)
@@ -166,8 +168,10 @@ class BatchSimulator:
         rec.touch_acc[:k] = False
         # MuJoCo's bad-qpos/qvel/qacc warnings also fire on NaN/inf, so this catches divergence
         # at the frame it happens; the finiteness of what was recorded is checked once, at the end
-        bad = self.batch.warning[:k, _BAD_WARNINGS, 0].any(axis=1)
-        for i in np.flatnonzero(bad):
+        bad = self.batch.warning[:k, _BAD_WARNINGS, 0]
+        if not bad.any():
+            return
+        for i in np.flatnonzero(bad.any(axis=1)):
             if int(i) not in failed:
                 failed[int(i)] = f"diverged at t={f * self.frame_dt:.4f}s (bad qacc/qpos or NaN)"
 
