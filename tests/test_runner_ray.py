@@ -139,7 +139,7 @@ def test_cli_exits_1_when_a_run_fails(ray_embedded, tmp_path):
 class _WorkerKiller:
     """Kills (SIGKILL) the first Ray worker process seen running a run, from a thread."""
 
-    TITLE = "ray::execute_run"
+    TITLE = "ray::execute_run"  # the task execute_run_task
 
     def __init__(self):
         import threading
@@ -187,3 +187,20 @@ def test_a_killed_worker_is_retried_and_the_store_is_unchanged(ray_embedded, ref
     assert f"127.0.0.1:{killer.killed}" not in set(load_runs(out)["worker"])
     for got, want in zip(store_frames(out), store_frames(reference)):
         pd.testing.assert_frame_equal(got, want)
+
+
+def test_progress_moves_within_a_run(ray_embedded, tiny_manifest_text, tmp_path):
+    """One long run: the workers post their evaluation counts after every batch, so snapshots
+    taken before the run finishes already count some of its evaluations."""
+    manifest = tmp_path / "m.toml"
+    manifest.write_text(tiny_manifest_text.replace("samples = 24", "samples = 160")
+                        .replace("values = [200, 20]", "values = [200]")
+                        .replace('samplers = ["sequential", "independent"]',
+                                 'samplers = ["independent"]'))
+    seen = []
+    summary = run_manifest(load_manifest(manifest), tmp_path / "run", progress_fn=seen.append)
+    assert (summary.runs_done, summary.runs_failed) == (1, 0)
+    during = [p.evals_done for p in seen if p.runs_done == 0]
+    assert any(0 < n < 160 for n in during), during
+    assert during == sorted(during), "counts only grow"
+    assert seen[-1].evals_done == 160 and seen[-1].runs_done == 1

@@ -94,3 +94,14 @@ def test_plan_resumes_from_checkpoints(done, ckpt, expect, tiny_chains):
     items = plan(chains, finished, read)
     got = [(runs.index(it.job), it.after, it.state is not None) for it in items]
     assert got == expect
+
+
+def test_progress_counts_running_evaluations_as_done():
+    from pipeline.runner.progress import ProgressTracker
+
+    tracker = ProgressTracker(runs_total=2, evals_total=100)
+    tracker.finished(planned=50, evaluations=50, failed=False)
+    p = tracker.snapshot(in_flight=20)
+    assert (p.runs_done, p.evals_done, p.evals_total) == (1, 70, 100)
+    assert p.evals_per_s > 0 and p.eta_s == pytest.approx(30 / p.evals_per_s)
+    assert tracker.snapshot().evals_done == 50, "in-flight counts are not kept"

@@ -19,7 +19,7 @@ from pipeline.jobs import Chain, RunJob
 from pipeline.runner.plan import WorkItem, plan
 from pipeline.runner.progress import ProgressFn, ProgressTracker
 from pipeline.runner.records import curve_columns, failed_outcome, run_row
-from pipeline.runner.tasks import run_task
+from pipeline.runner.tasks import ProgressBoard, run_task
 from pipeline.runner.worker import DEFAULT_FACTORY, RunOutcome
 from pipeline.store import RunStore
 
@@ -45,13 +45,35 @@ class _Submitted:
         self.item, self.out_ref, self.state_ref = item, out_ref, state_ref
 
 
-def _submit(items: list[WorkItem], factory: str) -> list[_Submitted]:
+def _submit(items: list[WorkItem], factory: str, board) -> list[_Submitted]:
     subs: list[_Submitted] = []
     for item in items:
         prev = subs[item.after].state_ref if item.after is not None else item.state
-        out_ref, state_ref = run_task.remote(item.job, prev, factory)
+        out_ref, state_ref = run_task.remote(item.job, prev, factory, board)
         subs.append(_Submitted(item, out_ref, state_ref))
     return subs
+
+
+class _BoardReader:
+    """Reads a ``ProgressBoard`` without waiting: one read in flight, its answer taken when
+    ready. ``in_flight(running)`` sums the latest counts of the runs still running."""
+
+    def __init__(self):
+        self.board = ProgressBoard.remote()
+        self._ref, self._latest = None, {}
+
+    def in_flight(self, running: set[str]) -> int:
+        try:
+            if self._ref is not None and ray.wait([self._ref], timeout=0)[0]:
+                self._latest, self._ref = ray.get(self._ref), None
+            if self._ref is None:
+                self._ref = self.board.read.remote()
+        except ray.exceptions.RayError:  # the board is lost: progress moves per run again
+            self._latest, self._ref = {}, None
+        return sum(n for run_id, n in self._latest.items() if run_id in running)
+
+    def close(self) -> None:
+        ray.kill(self.board)
 
 
 def _collect(sub: _Submitted) -> tuple[RunOutcome, dict | None]:
@@ -99,11 +121,19 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                               runs_done=summary.runs_skipped,
                               evals_done=sum(r.settings.samples for r in all_runs
                                              if r.run_id not in todo))
-    report = progress_fn or (lambda p: None)
+    # the board exists only when somebody watches: a run without a progress_fn pays nothing
+    reader = _BoardReader() if progress_fn is not None and items else None
     pending: dict = {}
+
+    def report(last: str = "") -> None:
+        if progress_fn is not None:
+            running = {s.item.job.run_id for s in pending.values()}
+            progress_fn(tracker.snapshot(last, in_flight=reader.in_flight(running)
+                                         if reader else 0))
+
     try:
-        report(tracker.snapshot())
-        pending = {s.out_ref: s for s in _submit(items, factory)}
+        report()
+        pending = {s.out_ref: s for s in _submit(items, factory, reader and reader.board)}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=TICK_S)
             for ref in ready:
@@ -112,12 +142,15 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                 _record(store, job, out, state, cluster_cpus=cluster_cpus,
                         keep_checkpoints=keep_checkpoints)
                 _count(summary, tracker, job, out)
-                report(tracker.snapshot(_describe(job, out)))
+                report(_describe(job, out))
             if not ready:
-                report(tracker.snapshot())
+                report()
     except KeyboardInterrupt:
         summary.interrupted = True
         _cancel(pending)
+    finally:
+        if reader is not None:
+            reader.close()
     summary.wall_s = time.perf_counter() - t0
     return summary
 

@@ -12,7 +12,7 @@ from typing import Callable
 @dataclass(frozen=True)
 class Progress:
     """A snapshot: runs done/failed of the total, evaluations done of the total (including runs
-    finished by an earlier session), this session's evaluations/s and the ETA (s, inf if
+    finished by an earlier session, and the evaluations so far of the runs still running), this session's evaluations/s and the ETA (s, inf if
     unknown). ``last``: a one-line description of the run that just finished ("" on ticks)."""
 
     runs_done: int
@@ -46,10 +46,12 @@ class ProgressTracker:
         self.evals_done += planned
         self._session_evals += evaluations
 
-    def snapshot(self, last: str = "") -> Progress:
+    def snapshot(self, last: str = "", *, in_flight: int = 0) -> Progress:
+        """``in_flight``: evaluations made so far by the runs still running (counted as done
+        here, so the numbers move within long runs)."""
         elapsed = time.perf_counter() - self._t0
-        rate = self._session_evals / elapsed if elapsed > 0 else 0.0
-        left = max(self.evals_total - self.evals_done, 0)
+        rate = (self._session_evals + in_flight) / elapsed if elapsed > 0 else 0.0
+        left = max(self.evals_total - self.evals_done - in_flight, 0)
         eta = left / rate if rate > 0 else (0.0 if left == 0 else math.inf)
-        return Progress(self.runs_done, self.runs_failed, self.runs_total, self.evals_done,
-                        self.evals_total, elapsed, rate, eta, last)
+        return Progress(self.runs_done, self.runs_failed, self.runs_total,
+                        self.evals_done + in_flight, self.evals_total, elapsed, rate, eta, last)

@@ -1,11 +1,36 @@
-"""The Ray task that runs one run on a worker (imports Ray; used only by the driver)."""
+"""The Ray side of a run: the task that runs it on a worker, and the board where running runs
+post their evaluation counts (imports Ray; used only by the driver)."""
 
 from __future__ import annotations
 
 import ray
 
-from pipeline.runner.worker import execute_run
+from pipeline.runner.worker import DEFAULT_FACTORY, execute_run
+
+
+def execute_run_task(job, prev_state, factory: str = DEFAULT_FACTORY, board=None):
+    """``execute_run`` telling ``board`` (a ``ProgressBoard`` handle, or None) how far it is."""
+    tell = None if board is None else (lambda done: board.tell.remote(job.run_id, done))
+    return execute_run(job, prev_state, factory, progress_fn=tell)
+
 
 # A dead worker is retried (runs are deterministic, so a retry returns the same rows); a run's
 # own exceptions never reach Ray: execute_run records them as a failed outcome.
-run_task = ray.remote(num_returns=2, max_retries=3, num_cpus=1)(execute_run)
+run_task = ray.remote(num_returns=2, max_retries=3, num_cpus=1)(execute_run_task)
+
+
+@ray.remote(num_cpus=0)
+class ProgressBoard:
+    """Evaluations made so far by each running run (run id -> count), posted by the workers
+    after every sampler batch (fire and forget) and read by the driver on its ticks, so the
+    progress display moves within long runs, not only when one finishes. A retried run posts
+    again from its first batch. Needs no CPU of its own: it takes none from the runs."""
+
+    def __init__(self):
+        self._done: dict[str, int] = {}
+
+    def tell(self, run_id: str, done: int) -> None:
+        self._done[run_id] = done
+
+    def read(self) -> dict[str, int]:
+        return dict(self._done)

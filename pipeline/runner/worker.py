@@ -87,18 +87,23 @@ def make_job_sampler(job: RunJob, dim: int, prev_state: dict | None):
 
 
 class _CpuTimer:
-    """Wraps ``evaluate_batch`` and adds up the process CPU time spent inside it (s)."""
+    """Wraps ``evaluate_batch``: adds up the process CPU time spent inside it (s) and tells
+    ``progress_fn`` the evaluations this run has made after every batch."""
 
-    def __init__(self, evaluate_batch: Callable):
-        self._eval = evaluate_batch
-        self.cpu = 0.0
+    def __init__(self, evaluate_batch: Callable, progress_fn: Callable[[int], None] | None):
+        self._eval, self._progress = evaluate_batch, progress_fn
+        self.cpu, self.rows = 0.0, 0
 
     def __call__(self, X: np.ndarray) -> list:
         c0 = time.process_time()
         try:
-            return list(self._eval(X))
+            results = list(self._eval(X))
         finally:
             self.cpu += time.process_time() - c0
+        self.rows += len(results)
+        if self._progress is not None:
+            self._progress(self.rows)
+        return results
 
 
 def _fill(out: RunOutcome, result) -> None:
@@ -114,10 +119,12 @@ def _fill(out: RunOutcome, result) -> None:
     out.best_x = None if result.best_x is None else np.asarray(result.best_x, np.float64)
 
 
-def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FACTORY
+def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FACTORY, *,
+                progress_fn: Callable[[int], None] | None = None
                 ) -> tuple[RunOutcome, dict | None]:
     """Run ``job`` (continuing ``prev_state`` when the job has a previous step).
 
+    ``progress_fn(evaluations)`` is told this run's evaluation count after every batch.
     Returns (outcome, sampler state arrays for the next step, or None when the job's sampler
     does not chain or the run failed).
     """
@@ -132,7 +139,7 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
         out.dim = int(problem.dim)
         sampler = make_job_sampler(job, out.dim, prev_state)
         sampler.begin_run(problem.initial_guess())
-        timer = _CpuTimer(problem.evaluate_batch)
+        timer = _CpuTimer(problem.evaluate_batch, progress_fn)
         result = optimize(problem, sampler, job.settings.samples,
                           batch_size=job.settings.batch_size, evaluate_batch=timer)
         _fill(out, result)
