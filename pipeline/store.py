@@ -112,6 +112,7 @@ class RunStore:
     def __init__(self, root: str | Path):
         self.root = Path(root)
         self._rows: dict[str, dict[str, Any]] = {}
+        self._dirty = False
 
     def existing_fingerprint(self) -> str | None:
         try:
@@ -198,12 +199,23 @@ class RunStore:
     def remove_checkpoint(self, chain_id: str, step: int) -> None:
         (self.root / self.checkpoint_rel(chain_id, step)).unlink(missing_ok=True)
 
-    def record_run(self, row: dict[str, Any]) -> None:
-        """Add (or replace) one run's row and rewrite runs.parquet sorted by run_order."""
+    def record_run(self, row: dict[str, Any], *, defer: bool = False) -> None:
+        """Add (or replace) one run's row and rewrite runs.parquet sorted by run_order;
+        ``defer``: only in memory until the next ``flush`` (a run whose row is lost that way
+        is simply run again on resume, with the same result)."""
         self._rows[row["run_id"]] = row
+        self._dirty = True
+        if not defer:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write runs.parquet if rows were recorded since it was last written."""
+        if not self._dirty:
+            return
         rows = sorted(self._rows.values(), key=lambda r: r["run_order"])
         atomic_write_table(self.root / "runs.parquet",
                            pa.Table.from_pylist(rows, schema=RUNS_SCHEMA))
+        self._dirty = False
 
 
 # ---------------------------------------------------------------------------- readers

@@ -45,6 +45,17 @@ def test_prepare_writes_metadata_and_reopens(tmp_path):
     assert list(load_runs(tmp_path / "r")["run_id"]) == ["a", "b"], "sorted by run_order"
 
 
+def test_deferred_rows_reach_the_file_on_flush(tmp_path):
+    store = RunStore(tmp_path / "r")
+    store.prepare("fp1", "", {})
+    store.record_run(run_row(0, "a"))
+    store.record_run(run_row(1, "b"), defer=True)
+    assert list(load_runs(tmp_path / "r")["run_id"]) == ["a"]
+    assert set(store.finished()) == {"a", "b"}
+    store.flush()
+    assert list(load_runs(tmp_path / "r")["run_id"]) == ["a", "b"]
+
+
 def test_other_manifest_refused_unless_force(tmp_path):
     RunStore(tmp_path / "r").prepare("fp1", "", {})
     (tmp_path / "r" / "notes.txt").write_text("mine")

@@ -7,24 +7,25 @@ process, timing only the ``mj_step`` calls (same states, contacts and warm start
 work), and prints the ratio. The replay must end in bit-identical states: a free check that
 the batched simulation is the plain one.
 
-These machines are noisy (the same work varies by +-30% from one second to the next), so the
-two sides are measured in alternating rounds on the same vectors and each side keeps its
-fastest round, as ``timeit`` does: noise only ever adds time, so the minimum is the closest
-estimate of each side's own cost, and alternating exposes both to the same machine.
+These machines are noisy (the same work varies by +-30% from one minute to the next, and
+shifts within a second), so the two sides are measured as pairs: every batch of vectors is
+evaluated, then replayed bare, right after each other, for several rounds; each pair's ratio
+sees nearly the same machine, and the reported ``overhead_ratio`` is the median of the pairs'
+ratios (throughputs are from the fastest round of each side).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 
 import numpy as np
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--samples", type=int, default=96, help="random vectors (default 96)")
+    parser.add_argument("--samples", type=int, default=95,
+                        help="random vectors (default 95: with the initial guess, 3 batches)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--batch", type=int, default=32, help="evaluations per batch")
     parser.add_argument("--rounds", type=int, default=5,
@@ -65,19 +66,24 @@ def bare_step_seconds(problem, X: np.ndarray, rollouts=None) -> tuple[float, int
     return total, steps, identical
 
 
-def measure(problem, X: np.ndarray, rounds: int) -> dict:
-    """Alternate ``rounds`` timed ``evaluate_batch(X)`` calls with bare replays of X."""
-    rollouts = problem.simulate(X)  # the reference for the replay's bit-identity check
-    eval_s, bare_s, identical, results, steps = [], [], True, None, 0
-    for _ in range(max(rounds, 1)):
-        t0 = time.perf_counter()
-        results = problem.evaluate_batch(X)
-        eval_s.append(time.perf_counter() - t0)
-        b, steps, same = bare_step_seconds(problem, X, rollouts)
-        bare_s.append(b)
-        identical &= same
+def measure(problem, X: np.ndarray, rounds: int, batch: int) -> dict:
+    """``rounds`` rounds over the batches of X; in each, every batch is timed through
+    ``evaluate_batch`` and then through the bare replay, back to back."""
+    chunks = [X[lo:lo + batch] for lo in range(0, len(X), batch)]
+    refs = [problem.simulate(c) for c in chunks]  # the replay's bit-identity reference
+    eval_s = np.zeros((max(rounds, 1), len(chunks)))
+    bare_s = np.zeros_like(eval_s)
+    identical, steps, results = True, 0, []
+    for r in range(len(eval_s)):
+        steps, results = 0, []
+        for c, (chunk, ref) in enumerate(zip(chunks, refs)):
+            t0 = time.perf_counter()
+            results += problem.evaluate_batch(chunk)
+            eval_s[r, c] = time.perf_counter() - t0
+            bare_s[r, c], n, same = bare_step_seconds(problem, chunk, ref)
+            steps, identical = steps + n, identical and same
     return {"eval_s": eval_s, "bare_s": bare_s, "steps": steps, "identical": identical,
-            "fitness": np.array([r.fitness for r in results])}
+            "fitness": np.array([res.fitness for res in results])}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,27 +95,29 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     X = np.vstack([problem.initial_guess()[None], rng.random((args.samples, problem.dim))])
     problem.evaluate_batch(X[: min(4, len(X))])  # warm up caches and code paths
-    m = measure(problem, X, args.rounds)
-    eval_s, bare_s, steps, fit = min(m["eval_s"]), min(m["bare_s"]), m["steps"], m["fitness"]
+    m = measure(problem, X, args.rounds, args.batch)
+    pairs = (m["eval_s"] / m["bare_s"]).ravel()
+    eval_s, bare_s = m["eval_s"].sum(axis=1).min(), m["bare_s"].sum(axis=1).min()
+    steps, fit = m["steps"], m["fitness"]
     out = {
         "eval_per_s": len(X) / eval_s,
         "steps_per_s": steps / eval_s,
         "bare_steps_per_s": steps / bare_s,
-        "overhead_ratio": eval_s / bare_s,
+        "overhead_ratio": float(np.median(pairs)),
         "initial_guess_fitness": float(fit[0]),
         "best_random_fitness": float(fit[1:].max()) if len(fit) > 1 else float("nan"),
     }
-    per_round = [e / b for e, b in zip(m["eval_s"], m["bare_s"])]
+    per_round = m["eval_s"].sum(axis=1) / m["bare_s"].sum(axis=1)
     print(f"stand -> crouch, D = {problem.dim}, timestep {problem._core.model.opt.timestep:.5f} s,"
           f" {problem._core.sim.steps_per_frame} steps per goal frame")
     print(f"evaluations: {len(X)} ({steps} physics steps), fastest of {len(per_round)} rounds "
           f"in {eval_s:.2f} s")
     print(f"  {out['eval_per_s']:.1f} evaluations/s, {out['steps_per_s']:.0f} steps/s")
     print(f"bare mj_step on the same schedules: {out['bare_steps_per_s']:.0f} steps/s")
-    print(f"round by round (evaluation / bare): {' '.join(f'{r:.3f}' for r in per_round)}; "
-          f"median {statistics.median(per_round):.3f}")
-    print(f"overhead ratio (fastest evaluation / fastest bare): {out['overhead_ratio']:.3f} "
-          "(target <= 1.15)")
+    print(f"round by round (evaluation / bare): {' '.join(f'{r:.3f}' for r in per_round)}")
+    print(f"overhead ratio (median of {len(pairs)} back-to-back batch pairs, quartiles "
+          f"{np.percentile(pairs, 25):.3f}-{np.percentile(pairs, 75):.3f}): "
+          f"{out['overhead_ratio']:.3f} (target <= 1.15)")
     print(f"replay bit-identical to the batched rollouts: {m['identical']}")
     print(f"initial guess fitness {out['initial_guess_fitness']:.4f}, "
           f"best random {out['best_random_fitness']:.4f}")

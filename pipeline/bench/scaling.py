@@ -1,22 +1,28 @@
 """``python -m pipeline bench scaling``: pipeline evaluations/s with 1 and with 2 Ray workers.
 
-Runs the same small manifest (``manifests/bench-scaling.toml``: 32 independent runs of 64
-evaluations) in a fresh embedded Ray session with 1 worker, then with 2, and prints each
-session's evaluations/s, their ratio, and the share of worker CPU time spent inside the
-problem's ``evaluate_batch`` (summed over the runs of the 2-worker session: ``eval_cpu_s /
-cpu_s`` from ``runs.parquet``, i.e. process CPU inside the task, including the sampler and row
-handling). Throughput is measured from the first submitted run to the last recorded one, after
-a warm-up task per worker has built the problem (Ray start-up and the one-off model build are
-excluded). Targets: ratio >= 1.8, eval CPU share >= 0.9.
+The workload is a small manifest (``manifests/bench-scaling.toml``: 32 independent runs of 64
+evaluations). One embedded Ray session with 2 CPUs runs all of it through the real driver and
+store, alternately on 1 worker and on 2, ``--rounds`` times: for a 1-worker phase a sleeping
+task holds the second CPU slot, so the driver's tasks get exactly one worker. Each 1-worker
+phase and the 2-worker phase right after it form a pair; the reported ``ratio`` is the median
+of the pairs' throughput ratios. These machines are noisy (one core's speed drifts by +-30%
+over minutes), and a pair minutes apart, or the fastest round of each side, would measure the
+drift; adjacent phases of one session see nearly the same machine. Throughput counts from the
+first submitted run to the last recorded one, after a warm-up task per worker has built the
+problem (Ray start-up and the one-off model build are excluded).
 
-What two cores give is the machine's, not the pipeline's: on a virtual machine whose two vCPUs
-share a physical core, or a busy host, two processes of MuJoCo stepping each run well below
-twice one process's speed. So the same runs are also executed without Ray, by 1 and by 2 plain
-processes (``execute_run`` in a process pool), and ``plain_ratio`` (the machine's own ceiling
-for this work) and ``ray_efficiency = ratio / plain_ratio`` (what the pipeline keeps of it) are
-printed beside ``ratio``. ``cpu_util_N`` (worker CPU time / (wall x N)) shows how much of its
-cores a session got. With ``--rounds N`` every measurement is repeated N times, alternating,
-and each keeps its fastest round. The last line is one JSON object.
+``eval_cpu_share`` is the share of worker CPU time spent inside the problem's
+``evaluate_batch`` in the 2-worker phases (``eval_cpu_s / cpu_s`` from ``runs.parquet``: process
+CPU inside the task, including the sampler and row handling). Targets: ratio >= 1.8, eval CPU
+share >= 0.9. ``cpu_util_N`` (worker CPU time / (wall x N)) shows how much of its cores a phase
+got.
+
+What two cores give is also the machine's, not only the pipeline's: two processes stepping
+MuJoCo side by side on two vCPUs that share a physical core, or a busy host, run well below
+twice one process's speed. So the same runs are executed the same way without Ray, in a pool of
+2 plain processes (``execute_run``; one of them idle in the 1-worker phases): ``plain_ratio`` is
+the machine's own ceiling for this work and ``ray_efficiency = ratio / plain_ratio`` what the
+pipeline keeps of it. The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ import argparse
 import concurrent.futures
 import json
 import multiprocessing
+import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +40,7 @@ from pathlib import Path
 from pipeline.paths import manifests_dir
 
 WARM_HOLD_S = 0.5  # a warm-up task holds its worker so the next one lands on another
+POLL_S = 0.02
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,17 +48,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the workload (default: manifests/bench-scaling.toml)")
     parser.add_argument("--scale", type=float, default=1.0, metavar="F",
                         help="scale the workload's budgets and repeats")
-    parser.add_argument("--rounds", type=int, default=1, metavar="N",
-                        help="measure every case N times, alternating, and keep each one's "
-                             "fastest round (for a machine shared with other jobs)")
+    parser.add_argument("--rounds", type=int, default=2, metavar="N",
+                        help="1-worker/2-worker phase pairs per measurement (default 2)")
     parser.add_argument("--no-plain", action="store_true",
-                        help="skip the plain-process ceiling (Ray sessions only)")
+                        help="skip the plain-process ceiling (Ray only)")
 
 
 def _warm(spec) -> int:
     """Build the problem in this worker process and hold the CPU a moment; returns the pid."""
-    import os
-
     from pipeline.runner.worker import problem_for
 
     problem_for(spec)
@@ -57,61 +63,115 @@ def _warm(spec) -> int:
     return os.getpid()
 
 
-def measure_ray(chains, workers: int) -> dict[str, float]:
-    """One fresh embedded Ray session with ``workers`` CPUs; returns its numbers."""
+def _hold(started: str, release: str) -> None:
+    """Occupy one CPU slot of the Ray session, asleep, from ``started`` until ``release``."""
+    Path(started).touch()
+    while not os.path.exists(release):
+        time.sleep(POLL_S)
+
+
+def _numbers(evaluations: int, wall: float, workers: int, eval_cpu: float, cpu: float
+             ) -> dict[str, float]:
+    return {"workers": workers, "evaluations": evaluations, "wall_s": wall,
+            "evals_per_s": evaluations / wall, "eval_cpu_share": eval_cpu / cpu,
+            "cpu_util": cpu / (wall * workers)}
+
+
+def _ray_phase(chains, workers: int, tmp: Path, k: int) -> dict[str, float]:
+    """Run every chain through the driver into a fresh store, on ``workers`` of the 2 slots."""
     import ray
 
-    from pipeline.runner.cluster import ray_session
     from pipeline.runner.driver import run_chains
     from pipeline.store import RunStore, load_runs
 
-    with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp:
-        store = RunStore(Path(tmp) / "run")
-        with ray_session(workers=workers) as cpus:
-            warm = ray.remote(num_cpus=1)(_warm)
-            ray.get([warm.remote(chains[0].runs[0].spec) for _ in range(2 * workers)])
-            store.prepare("bench", "", {})
-            t0 = time.perf_counter()
-            summary = run_chains(chains, store, cluster_cpus=cpus)
-            wall = time.perf_counter() - t0
-        runs = load_runs(store.root)
+    store = RunStore(tmp / f"phase-{k}")
+    store.prepare("bench", "", {})
+    started, release = tmp / f"held-{k}", tmp / f"release-{k}"
+    held = None
+    if workers == 1:
+        held = ray.remote(num_cpus=1)(_hold).remote(str(started), str(release))
+        while not started.exists():
+            time.sleep(POLL_S)
+    try:
+        t0 = time.perf_counter()
+        summary = run_chains(chains, store, cluster_cpus=workers)
+        wall = time.perf_counter() - t0
+    finally:
+        release.touch()
+        if held is not None:
+            ray.get(held)
     if summary.runs_failed:
         raise RuntimeError(f"{summary.runs_failed} benchmark run(s) failed: "
                            f"{summary.failures[0][2]}")
+    runs = load_runs(store.root)
     return _numbers(summary.evaluations, wall, workers, float(runs["eval_cpu_s"].sum()),
                     float(runs["cpu_s"].sum()))
 
 
-def measure_plain(chains, workers: int) -> dict[str, float]:
-    """The same runs in a pool of ``workers`` plain processes: no Ray, no store."""
+def measure_ray(chains, rounds: int, report) -> list[dict[str, float]]:
+    """Alternating 1-worker and 2-worker phases in one embedded 2-CPU session."""
+    import ray
+
+    from pipeline.runner.cluster import ray_session
+
+    phases = []
+    with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp, ray_session(workers=2):
+        warm = ray.remote(num_cpus=1)(_warm)
+        ray.get([warm.remote(chains[0].runs[0].spec) for _ in range(4)])
+        for k in range(2 * rounds):
+            phases.append(_ray_phase(chains, 1 + k % 2, Path(tmp), k))
+            report("ray", phases[-1])
+    return phases
+
+
+def measure_plain(chains, rounds: int, report) -> list[dict[str, float]]:
+    """The same phases in a pool of 2 plain processes (no Ray, no store): a 1-worker phase
+    submits the next run only when the previous one is back."""
     from pipeline.runner.worker import execute_run
 
     jobs = [run for chain in chains for run in chain.runs]
     if any(job.previous for job in jobs):
         raise ValueError("the plain ceiling needs independent runs (no chained sampler)")
+    phases = []
     ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        list(pool.map(_warm, [jobs[0].spec] * (2 * workers)))
-        t0 = time.perf_counter()
-        outcomes = [out for out, _ in pool.map(execute_run, jobs, [None] * len(jobs))]
-        wall = time.perf_counter() - t0
-    failed = [o for o in outcomes if o.status != "ok"]
-    if failed:
-        raise RuntimeError(f"{len(failed)} benchmark run(s) failed: {failed[0].reason}")
-    return _numbers(sum(o.evaluations for o in outcomes), wall, workers,
-                    sum(o.eval_cpu_s for o in outcomes), sum(o.cpu_s for o in outcomes))
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=ctx) as pool:
+        list(pool.map(_warm, [jobs[0].spec] * 4))
+        for k in range(2 * rounds):
+            workers = 1 + k % 2
+            t0 = time.perf_counter()
+            if workers == 1:
+                outcomes = [pool.submit(execute_run, job, None).result()[0] for job in jobs]
+            else:
+                outcomes = [out for out, _ in pool.map(execute_run, jobs, [None] * len(jobs))]
+            wall = time.perf_counter() - t0
+            failed = [o for o in outcomes if o.status != "ok"]
+            if failed:
+                raise RuntimeError(f"{len(failed)} benchmark run(s) failed: {failed[0].reason}")
+            phases.append(_numbers(sum(o.evaluations for o in outcomes), wall, workers,
+                                   sum(o.eval_cpu_s for o in outcomes),
+                                   sum(o.cpu_s for o in outcomes)))
+            report("plain", phases[-1])
+    return phases
 
 
-def _numbers(evaluations: int, wall: float, workers: int, eval_cpu: float, cpu: float
-             ) -> dict[str, float]:
-    return {"evaluations": evaluations, "wall_s": wall, "evals_per_s": evaluations / wall,
-            "eval_cpu_share": eval_cpu / cpu, "cpu_util": cpu / (wall * workers)}
+def summarize(phases: list[dict[str, float]]) -> dict[str, float]:
+    """Medians over the (1-worker, 2-worker) phase pairs."""
+    ones, twos = phases[0::2], phases[1::2]
+    med = statistics.median
+    return {"evals_per_s_1": med(p["evals_per_s"] for p in ones),
+            "evals_per_s_2": med(p["evals_per_s"] for p in twos),
+            "ratio": med(b["evals_per_s"] / a["evals_per_s"] for a, b in zip(ones, twos)),
+            "eval_cpu_share": med(p["eval_cpu_share"] for p in twos),
+            "cpu_util_1": med(p["cpu_util"] for p in ones),
+            "cpu_util_2": med(p["cpu_util"] for p in twos)}
 
 
-def _print(label: str, r: dict[str, float]) -> None:
-    print(f"{label}: {r['evaluations']} evaluations in {r['wall_s']:.1f} s = "
-          f"{r['evals_per_s']:.1f} evals/s; {100 * r['eval_cpu_share']:.1f}% of worker CPU "
-          f"in evaluate; workers got {100 * r['cpu_util']:.0f}% of their cores", flush=True)
+def _print(kind: str, r: dict[str, float]) -> None:
+    w = int(r["workers"])
+    print(f"{kind} {w} worker{'s' if w > 1 else ''}: {r['evaluations']} evaluations in "
+          f"{r['wall_s']:.1f} s = {r['evals_per_s']:.1f} evals/s; "
+          f"{100 * r['eval_cpu_share']:.1f}% of worker CPU in evaluate; workers got "
+          f"{100 * r['cpu_util']:.0f}% of their cores", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -119,23 +179,13 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.manifest import load_manifest
 
     chains = expand(load_manifest(args.manifest, scale=args.scale))
-    cases = [("ray", 1), ("ray", 2)] + ([] if args.no_plain else [("plain", 1), ("plain", 2)])
-    best: dict[tuple[str, int], dict[str, float]] = {}
-    for _ in range(max(args.rounds, 1)):
-        for kind, workers in cases:
-            r = (measure_ray if kind == "ray" else measure_plain)(chains, workers)
-            if (kind, workers) not in best or r["evals_per_s"] > best[kind, workers]["evals_per_s"]:
-                best[kind, workers] = r
-            _print(f"{kind} {workers} worker{'s' if workers > 1 else ''}", r)
-    ray1, ray2 = best["ray", 1], best["ray", 2]
-    out = {"evals_per_s_1": ray1["evals_per_s"], "evals_per_s_2": ray2["evals_per_s"],
-           "ratio": ray2["evals_per_s"] / ray1["evals_per_s"],
-           "eval_cpu_share": ray2["eval_cpu_share"],
-           "cpu_util_1": ray1["cpu_util"], "cpu_util_2": ray2["cpu_util"]}
-    print(f"ratio 2/1 workers: {out['ratio']:.2f} (target >= 1.8); eval CPU share (2 workers): "
-          f"{out['eval_cpu_share']:.3f} (target >= 0.90)")
+    rounds = max(args.rounds, 1)
+    out = summarize(measure_ray(chains, rounds, _print))
+    print(f"ratio 2/1 workers (median of {rounds} adjacent pairs): {out['ratio']:.2f} "
+          f"(target >= 1.8); eval CPU share (2 workers): {out['eval_cpu_share']:.3f} "
+          "(target >= 0.90)")
     if not args.no_plain:
-        out["plain_ratio"] = best["plain", 2]["evals_per_s"] / best["plain", 1]["evals_per_s"]
+        out["plain_ratio"] = summarize(measure_plain(chains, rounds, _print))["ratio"]
         out["ray_efficiency"] = out["ratio"] / out["plain_ratio"]
         print(f"the machine's own ceiling (2/1 plain processes, no Ray): {out['plain_ratio']:.2f};"
               f" the pipeline keeps {100 * out['ray_efficiency']:.0f}% of it")

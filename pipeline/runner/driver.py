@@ -24,6 +24,10 @@ from pipeline.runner.worker import DEFAULT_FACTORY, RunOutcome
 from pipeline.store import RunStore
 
 TICK_S = 0.5
+# runs.parquet is rewritten whole, so with many short runs it is written at most this often
+# (and at the end, and before a superseded checkpoint is deleted); a run whose row is not yet
+# written is run again on resume, with the same result
+RUNS_FLUSH_S = 2.0
 
 
 @dataclass
@@ -89,6 +93,7 @@ def _collect(sub: _Submitted) -> tuple[RunOutcome, dict | None]:
 def _record(store: RunStore, job: RunJob, out: RunOutcome, state: dict | None, *,
             cluster_cpus: int, keep_checkpoints: bool) -> None:
     best_path = ckpt = ""
+    stale = None  # the previous step's checkpoint, superseded by this step's
     if out.status == "ok":
         store.write_curves(job.schedule, job.sampler, job.run_id, curve_columns(job, out))
         if out.best_x is not None:
@@ -96,9 +101,13 @@ def _record(store: RunStore, job: RunJob, out: RunOutcome, state: dict | None, *
         if state is not None:
             ckpt = store.write_checkpoint(job.chain_id, job.step, state)
             if not keep_checkpoints and job.step > 0:
-                store.remove_checkpoint(job.chain_id, job.step - 1)
+                stale = job.step - 1
+    # the row reaches runs.parquet before the checkpoint it supersedes is deleted, so a resume
+    # always finds either this row or that checkpoint; other rows are flushed every few seconds
     store.record_run(run_row(job, out, best_path=best_path, checkpoint_path=ckpt,
-                             cluster_cpus=cluster_cpus))
+                             cluster_cpus=cluster_cpus), defer=stale is None)
+    if stale is not None:
+        store.remove_checkpoint(job.chain_id, stale)
 
 
 def _describe(job: RunJob, out: RunOutcome) -> str:
@@ -124,6 +133,7 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
     # the board exists only when somebody watches: a run without a progress_fn pays nothing
     reader = _BoardReader() if progress_fn is not None and items else None
     pending: dict = {}
+    flushed = time.perf_counter()
 
     def report(last: str = "") -> None:
         if progress_fn is not None:
@@ -142,6 +152,9 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                 _record(store, job, out, state, cluster_cpus=cluster_cpus,
                         keep_checkpoints=keep_checkpoints)
                 _count(summary, tracker, job, out)
+                if time.perf_counter() - flushed >= RUNS_FLUSH_S:
+                    store.flush()
+                    flushed = time.perf_counter()
                 report(_describe(job, out))
             if not ready:
                 report()
@@ -149,6 +162,7 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
         summary.interrupted = True
         _cancel(pending)
     finally:
+        store.flush()
         if reader is not None:
             reader.close()
     summary.wall_s = time.perf_counter() - t0
