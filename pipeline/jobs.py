@@ -15,7 +15,6 @@ so ids survive moving the checkout. Seeds: ``SeedSequence([manifest seed, run id
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import json
 import math
@@ -134,7 +133,6 @@ def spec_dict(spec: TransitionSpec) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(spec), default=list, allow_nan=True))
 
 
-@functools.lru_cache(maxsize=4096)  # every runs.parquet row asks; asdict is slow
 def spec_to_json(spec: TransitionSpec) -> str:
     """A spec as JSON (infinite sigmas written as the string "inf")."""
     return canonical_json(spec_dict(spec))
