@@ -12,6 +12,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,8 @@ RUNS_SCHEMA = pa.schema(
 # Columns that differ between otherwise identical runs (excluded when comparing stores).
 WALL_COLUMNS = ("started_at", "finished_at", "wall_s", "cpu_s", "eval_cpu_s", "evals_per_s",
                 "worker", "cluster_cpus", "wall_time")
+RUNS_FLUSH_S = 2.0  # deferred rows reach runs.parquet at most this late (s)
+
 STORE_ENTRIES = ("curves", "state", "best", "clips", "report", "runs.parquet",
                  "manifest.resolved.toml", "versions.json")
 
@@ -112,7 +115,7 @@ class RunStore:
     def __init__(self, root: str | Path):
         self.root = Path(root)
         self._rows: dict[str, dict[str, Any]] = {}
-        self._dirty = False
+        self._dirty, self._written_at = False, time.monotonic()
 
     def existing_fingerprint(self) -> str | None:
         try:
@@ -200,12 +203,14 @@ class RunStore:
         (self.root / self.checkpoint_rel(chain_id, step)).unlink(missing_ok=True)
 
     def record_run(self, row: dict[str, Any], *, defer: bool = False) -> None:
-        """Add (or replace) one run's row and rewrite runs.parquet sorted by run_order;
-        ``defer``: only in memory until the next ``flush`` (a run whose row is lost that way
-        is simply run again on resume, with the same result)."""
+        """Add (or replace) one run's row and rewrite runs.parquet sorted by run_order.
+
+        ``defer``: the file is rewritten (whole) only if the last write is RUNS_FLUSH_S old,
+        else at the next ``flush``; a run whose row is lost that way (a killed driver) is
+        simply run again on resume, with the same result."""
         self._rows[row["run_id"]] = row
         self._dirty = True
-        if not defer:
+        if not defer or time.monotonic() - self._written_at >= RUNS_FLUSH_S:
             self.flush()
 
     def flush(self) -> None:
@@ -215,7 +220,7 @@ class RunStore:
         rows = sorted(self._rows.values(), key=lambda r: r["run_order"])
         atomic_write_table(self.root / "runs.parquet",
                            pa.Table.from_pylist(rows, schema=RUNS_SCHEMA))
-        self._dirty = False
+        self._dirty, self._written_at = False, time.monotonic()
 
 
 # ---------------------------------------------------------------------------- readers

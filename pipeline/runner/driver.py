@@ -24,10 +24,6 @@ from pipeline.runner.worker import DEFAULT_FACTORY, RunOutcome
 from pipeline.store import RunStore
 
 TICK_S = 0.5
-# runs.parquet is rewritten whole, so with many short runs it is written at most this often
-# (and at the end, and before a superseded checkpoint is deleted); a run whose row is not yet
-# written is run again on resume, with the same result
-RUNS_FLUSH_S = 2.0
 
 
 @dataclass
@@ -103,7 +99,8 @@ def _record(store: RunStore, job: RunJob, out: RunOutcome, state: dict | None, *
             if not keep_checkpoints and job.step > 0:
                 stale = job.step - 1
     # the row reaches runs.parquet before the checkpoint it supersedes is deleted, so a resume
-    # always finds either this row or that checkpoint; other rows are flushed every few seconds
+    # always finds either this row or that checkpoint; other rows are written every few seconds
+    # (runs.parquet is rewritten whole: once per short run would cost the driver real CPU)
     store.record_run(run_row(job, out, best_path=best_path, checkpoint_path=ckpt,
                              cluster_cpus=cluster_cpus), defer=stale is None)
     if stale is not None:
@@ -133,7 +130,6 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
     # the board exists only when somebody watches: a run without a progress_fn pays nothing
     reader = _BoardReader() if progress_fn is not None and items else None
     pending: dict = {}
-    flushed = time.perf_counter()
 
     def report(last: str = "") -> None:
         if progress_fn is not None:
@@ -152,9 +148,6 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                 _record(store, job, out, state, cluster_cpus=cluster_cpus,
                         keep_checkpoints=keep_checkpoints)
                 _count(summary, tracker, job, out)
-                if time.perf_counter() - flushed >= RUNS_FLUSH_S:
-                    store.flush()
-                    flushed = time.perf_counter()
                 report(_describe(job, out))
             if not ready:
                 report()

@@ -87,23 +87,18 @@ def make_job_sampler(job: RunJob, dim: int, prev_state: dict | None):
 
 
 class _CpuTimer:
-    """Wraps ``evaluate_batch``: adds up the process CPU time spent inside it (s) and tells
-    ``progress_fn`` the evaluations this run has made after every batch."""
+    """Wraps ``evaluate_batch`` and adds up the process CPU time spent inside it (s)."""
 
-    def __init__(self, evaluate_batch: Callable, progress_fn: Callable[[int], None] | None):
-        self._eval, self._progress = evaluate_batch, progress_fn
-        self.cpu, self.rows = 0.0, 0
+    def __init__(self, evaluate_batch: Callable):
+        self._eval = evaluate_batch
+        self.cpu = 0.0
 
     def __call__(self, X: np.ndarray) -> list:
         c0 = time.process_time()
         try:
-            results = list(self._eval(X))
+            return list(self._eval(X))
         finally:
             self.cpu += time.process_time() - c0
-        self.rows += len(results)
-        if self._progress is not None:
-            self._progress(self.rows)
-        return results
 
 
 def _fill(out: RunOutcome, result) -> None:
@@ -139,9 +134,12 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
         out.dim = int(problem.dim)
         sampler = make_job_sampler(job, out.dim, prev_state)
         sampler.begin_run(problem.initial_guess())
-        timer = _CpuTimer(problem.evaluate_batch, progress_fn)
+        timer = _CpuTimer(problem.evaluate_batch)
+        # optimize counts this run's evaluations (its budget is per run)
+        tell = None if progress_fn is None else (lambda done, _budget, _best: progress_fn(done))
         result = optimize(problem, sampler, job.settings.samples,
-                          batch_size=job.settings.batch_size, evaluate_batch=timer)
+                          batch_size=job.settings.batch_size, evaluate_batch=timer,
+                          progress_fn=tell)
         _fill(out, result)
         out.eval_cpu_s = timer.cpu
         if job.sampler in CHAINED_SAMPLERS:
