@@ -15,7 +15,10 @@ problem (Ray start-up and the one-off model build are excluded).
 ``evaluate_batch`` in the 2-worker phases (``eval_cpu_s / cpu_s`` from ``runs.parquet``: process
 CPU inside the task, including the sampler and row handling). Targets: ratio >= 1.8, eval CPU
 share >= 0.9. ``cpu_util_N`` (worker CPU time / (wall x N)) shows how much of its cores a phase
-got.
+got, and ``cpu_speed_2`` how much work a worker CPU-second does with both cores busy, relative to
+one core alone: ``ratio = 2 x cpu_speed_2 x cpu_util_2 / cpu_util_1`` for every pair, which
+separates what the machine loses (``cpu_speed_2 < 1``) from what the pipeline loses (the
+utilisation).
 
 What two cores give is also the machine's, not only the pipeline's: two processes stepping
 MuJoCo side by side on two vCPUs that share a physical core, or a busy host, run well below
@@ -73,8 +76,8 @@ def _hold(started: str, release: str) -> None:
 def _numbers(evaluations: int, wall: float, workers: int, eval_cpu: float, cpu: float
              ) -> dict[str, float]:
     return {"workers": workers, "evaluations": evaluations, "wall_s": wall,
-            "evals_per_s": evaluations / wall, "eval_cpu_share": eval_cpu / cpu,
-            "cpu_util": cpu / (wall * workers)}
+            "evals_per_s": evaluations / wall, "evals_per_cpu_s": evaluations / cpu,
+            "eval_cpu_share": eval_cpu / cpu, "cpu_util": cpu / (wall * workers)}
 
 
 def _ray_phase(chains, workers: int, tmp: Path, k: int) -> dict[str, float]:
@@ -155,15 +158,26 @@ def measure_plain(chains, rounds: int, report) -> list[dict[str, float]]:
 
 
 def summarize(phases: list[dict[str, float]]) -> dict[str, float]:
-    """Medians over the (1-worker, 2-worker) phase pairs."""
+    """Medians over the (1-worker, 2-worker) phase pairs.
+
+    A pair's ratio factors exactly into what the machine and what the pipeline lose:
+    ``ratio = cpu_speed_2 * 2 * cpu_util_2 / cpu_util_1``, where ``cpu_speed_2`` is how many
+    evaluations a worker CPU-second buys with both cores busy relative to one (the machine:
+    shared caches, memory, the host's clock) and ``cpu_util_N`` the share of their cores the
+    workers got (the pipeline and its tail: Ray's processes, the driver, the last run)."""
     ones, twos = phases[0::2], phases[1::2]
     med = statistics.median
+
+    def paired(key: str) -> float:
+        return med(b[key] / a[key] for a, b in zip(ones, twos))
+
     return {"evals_per_s_1": med(p["evals_per_s"] for p in ones),
             "evals_per_s_2": med(p["evals_per_s"] for p in twos),
-            "ratio": med(b["evals_per_s"] / a["evals_per_s"] for a, b in zip(ones, twos)),
+            "ratio": paired("evals_per_s"),
             "eval_cpu_share": med(p["eval_cpu_share"] for p in twos),
             "cpu_util_1": med(p["cpu_util"] for p in ones),
-            "cpu_util_2": med(p["cpu_util"] for p in twos)}
+            "cpu_util_2": med(p["cpu_util"] for p in twos),
+            "cpu_speed_2": paired("evals_per_cpu_s")}
 
 
 def _print(kind: str, r: dict[str, float]) -> None:
@@ -172,6 +186,12 @@ def _print(kind: str, r: dict[str, float]) -> None:
           f"{r['wall_s']:.1f} s = {r['evals_per_s']:.1f} evals/s; "
           f"{100 * r['eval_cpu_share']:.1f}% of worker CPU in evaluate; workers got "
           f"{100 * r['cpu_util']:.0f}% of their cores", flush=True)
+
+
+def _print_losses(kind: str, s: dict[str, float]) -> None:
+    print(f"{kind}: ratio {s['ratio']:.3f} ~ 2 x {s['cpu_speed_2']:.3f} (a CPU-second's work with "
+          f"both cores busy, vs one) x {s['cpu_util_2'] / s['cpu_util_1']:.3f} (share of their "
+          "cores the 2 workers got, vs 1; medians of the pairs)", flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -184,8 +204,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"ratio 2/1 workers (median of {rounds} adjacent pairs): {out['ratio']:.2f} "
           f"(target >= 1.8); eval CPU share (2 workers): {out['eval_cpu_share']:.3f} "
           "(target >= 0.90)")
+    _print_losses("ray", out)
     if not args.no_plain:
-        out["plain_ratio"] = summarize(measure_plain(chains, rounds, _print))["ratio"]
+        plain = summarize(measure_plain(chains, rounds, _print))
+        _print_losses("plain", plain)
+        out |= {f"plain_{k}": plain[k] for k in ("ratio", "cpu_util_2", "cpu_speed_2")}
         out["ray_efficiency"] = out["ratio"] / out["plain_ratio"]
         print(f"the machine's own ceiling (2/1 plain processes, no Ray): {out['plain_ratio']:.2f};"
               f" the pipeline keeps {100 * out['ray_efficiency']:.0f}% of it")
