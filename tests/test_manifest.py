@@ -107,6 +107,9 @@ def test_bad_defaults(tmp_path, old, new, field, words):
     ('"independent"]', '"independant"]', "schedules[0].samplers", "did you mean 'independent'"),
     ("footsteps = 1", "footsteps = true", "transitions[0].footsteps", "expected a number"),
     ("seed = 3", "seed = 3\nnmae = 'x'", "nmae", "did you mean 'name'"),
+    ("at = 1.0", 'at = 1.0\nbone_map = "robot-expresive"', "states.stand.bone_map",
+     "did you mean 'robot-expressive'"),
+    ("at = 1.0", "at = 1.0\nbone_map = 3", "states.stand.bone_map", "expected a table"),
 ])
 def test_bad_input(tmp_path, old, new, field, words):
     assert old in BASE

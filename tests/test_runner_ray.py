@@ -52,6 +52,25 @@ def test_store_contents(reference):
     assert load_manifest(reference / "manifest.resolved.toml").name == "tiny"
 
 
+def test_the_embedded_session_listens_on_loopback_only_and_has_no_log_monitor(reference):
+    import ipaddress
+
+    import psutil
+
+    procs = psutil.Process().children(recursive=True)  # the GCS, the raylet, its workers ...
+    names = [" ".join(p.cmdline()) for p in procs]
+    assert any("raylet" in n for n in names) and any("gcs_server" in n for n in names)
+    assert not any("log_monitor" in n for n in names), "stopped: nobody reads what it forwards"
+    listening = [c.laddr for p in procs for c in p.net_connections(kind="inet")
+                 if c.status == psutil.CONN_LISTEN]
+    assert listening, "the GCS and the raylet listen somewhere"
+    def loopback(ip: str) -> bool:  # gRPC listens on IPv4-mapped IPv6 (::ffff:127.0.0.1)
+        addr = ipaddress.ip_address(ip)
+        return (getattr(addr, "ipv4_mapped", None) or addr).is_loopback
+
+    assert all(loopback(a.ip) for a in listening), listening
+
+
 def test_results_do_not_depend_on_workers(reference, in_process_curves, curves_match):
     curves_match(reference, in_process_curves)
 

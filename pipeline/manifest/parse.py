@@ -111,16 +111,24 @@ def _parse_states(t: Table, base: Path) -> dict[str, StateDef]:
                            "'_', '.', '-'")
         st.finish(("clip", "at", "bone_map"))
         clip = resolve_clip_ref(st, base)
-        bone_map = _parse_bone_map(st.table("bone_map", {}))
-        states[name] = StateDef(name, clip, st.number("at", 0.0), bone_map)
+        states[name] = StateDef(name, clip, st.number("at", 0.0), _parse_bone_map(st))
     return states
 
 
-def _parse_bone_map(t: Table) -> tuple[tuple[str, str], ...]:
-    pairs = []
-    for key in t.data:
-        pairs.append((key, t.string(key, expected="a rig bone name")))
-    return tuple(sorted(pairs))
+def _parse_bone_map(st: Table) -> tuple[tuple[str, str], ...]:
+    """A state's ``bone_map``: a table of file bone = rig bone, or the name of an example map
+    (``bone_map = "robot-expressive"``), as (file bone, rig bone) pairs."""
+    from pipeline.clips.bonemaps import EXAMPLE_MAPS
+
+    value = st.raw("bone_map", {})
+    if isinstance(value, str):
+        if value not in EXAMPLE_MAPS:
+            raise st.error(f"no example bone map {value!r}{suggest(value, list(EXAMPLE_MAPS))}; "
+                           f"expected a table of file bone = rig bone or one of: "
+                           f"{', '.join(EXAMPLE_MAPS)}", "bone_map")
+        return tuple(sorted(EXAMPLE_MAPS[value].items()))
+    t = st.table("bone_map", {})
+    return tuple(sorted((key, t.string(key, expected="a rig bone name")) for key in t.data))
 
 
 def _parse_transitions(top: Table, states: dict[str, StateDef], base: RunSettings,

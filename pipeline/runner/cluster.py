@@ -71,10 +71,17 @@ def _temp_dir() -> str:
 LOCAL_ONLY_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 
 # An embedded session has no dashboard to read metrics or event statistics, so Ray's processes
-# need not collect them: measured idle, this takes Ray's own background CPU from 5.6% to 4.7%
-# of one core, which on 2 cores is CPU the workers get back.
-# (passed as a copy: ray.init adds its own keys to the dict it is given)
-EMBEDDED_SYSTEM_CONFIG = {"enable_metrics_collection": False, "event_stats": False}
+# need not collect them, and on one node the raylet's housekeeping (resource reports to the GCS,
+# GC, disk and memory checks, idle-worker reaping) can run every second instead of every 100-250
+# ms. Measured idle on 2 cores: metrics and event stats off take Ray's background CPU from 5.6% to
+# 4.7% of one core; the slower housekeeping halves the raylet's share (0.67% -> 0.33%). On 2
+# cores that is CPU the workers get back. (Passed as a copy: ray.init adds keys to its dict.)
+EMBEDDED_SYSTEM_CONFIG = {
+    "enable_metrics_collection": False, "event_stats": False,
+    "raylet_report_resources_period_milliseconds": 1000,
+    "raylet_check_gc_period_milliseconds": 1000, "local_fs_monitor_interval_ms": 1000,
+    "kill_idle_workers_interval_ms": 1000, "memory_monitor_refresh_ms": 1000,
+}
 
 
 @contextlib.contextmanager
@@ -107,10 +114,25 @@ def _init(address: str | None, workers: int | None) -> None:
             ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False,
                      _node_ip_address="127.0.0.1", _temp_dir=_temp_dir(),
                      _system_config=dict(EMBEDDED_SYSTEM_CONFIG), **common)
+            _stop_log_monitor()
     except ClusterError:
         raise
     except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ValueError ...
         raise ClusterError(f"cannot start or join Ray ({address or 'embedded'}): {exc}") from None
+
+
+def _stop_log_monitor() -> None:
+    """Stop the embedded node's log monitor. It polls every worker's log file ten times a second
+    to forward new lines to drivers; with ``log_to_driver=False`` nobody reads them (the files
+    stay in the session's log folder), and its 1% of a core is taken from the workers on a
+    2-core machine. ``ray.init`` has no switch for it (only ``ray start --include-log-monitor``),
+    so it is stopped through the node object; a Ray without that method keeps it running."""
+    import ray
+
+    try:
+        ray._private.worker._global_node.kill_log_monitor(check_alive=False)
+    except Exception:  # another Ray version: the monitor costs CPU but nothing breaks
+        pass
 
 
 @contextlib.contextmanager

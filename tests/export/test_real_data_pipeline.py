@@ -6,6 +6,7 @@ BVHs read back."""
 from __future__ import annotations
 
 import json
+import tomllib
 
 import numpy as np
 import pytest
@@ -36,7 +37,7 @@ bone_map = {{ {bone_map} }}
 [states.robot_sit]
 clip = "{robot}#Sitting"
 at = 0.4
-bone_map = {{ {bone_map} }}
+bone_map = "robot-expressive"
 [states.cmu_walk]
 clip = "{walk}"
 at = 1.0
@@ -63,6 +64,12 @@ def real_run(tmp_path_factory):
 
 
 TRANSITIONS = ["robot_idle-robot_sit", "cmu_walk-crouch"]
+
+
+def test_a_named_example_bone_map_is_the_full_table(real_run):
+    resolved = tomllib.loads((real_run / "manifest.resolved.toml").read_text())["states"]
+    assert resolved["robot_sit"]["bone_map"] == resolved["robot_idle"]["bone_map"] \
+        == ROBOT_EXPRESSIVE
 
 
 def test_run_exports_every_transition(real_run):
