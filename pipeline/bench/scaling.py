@@ -51,8 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the workload (default: manifests/bench-scaling.toml)")
     parser.add_argument("--scale", type=float, default=1.0, metavar="F",
                         help="scale the workload's budgets and repeats")
-    parser.add_argument("--rounds", type=int, default=2, metavar="N",
-                        help="1-worker/2-worker phase pairs per measurement (default 2)")
+    parser.add_argument("--rounds", type=int, default=3, metavar="N",
+                        help="1-worker/2-worker phase pairs per measurement (default 3)")
     parser.add_argument("--no-plain", action="store_true",
                         help="skip the plain-process ceiling (Ray only)")
 
