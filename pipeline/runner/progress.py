@@ -13,7 +13,8 @@ from typing import Callable
 class Progress:
     """A snapshot: runs done/failed of the total, evaluations done of the total (including runs
     finished by an earlier session, and the evaluations so far of the runs still running), this
-    session's evaluations/s and the ETA (s, inf if unknown). ``last``: a one-line description of the run that just finished ("" on ticks)."""
+    session's evaluations/s and the ETA (s, inf if unknown). ``last``: a one-line description of
+    the run that just finished ("" on ticks)."""
 
     runs_done: int
     runs_failed: int
