@@ -64,6 +64,7 @@ def test_the_embedded_session_listens_on_loopback_only_and_has_no_log_monitor(re
     listening = [c.laddr for p in procs for c in p.net_connections(kind="inet")
                  if c.status == psutil.CONN_LISTEN]
     assert listening, "the GCS and the raylet listen somewhere"
+
     def loopback(ip: str) -> bool:  # gRPC listens on IPv4-mapped IPv6 (::ffff:127.0.0.1)
         addr = ipaddress.ip_address(ip)
         return (getattr(addr, "ipv4_mapped", None) or addr).is_loopback
