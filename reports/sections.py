@@ -182,7 +182,9 @@ def _metrics_block(v: TransitionView) -> str:
         f"{esc(c.name)} {c.value:.3g} &gt; {c.limit:.3g}" for c in failed))
     head = (f'<p class="limit" data-kind="verdict" data-verdict="{esc(v.verdict)}">Ship: '
             f'{_verdict_pill(v.verdict)} <span class="unit">({why})</span></p>')
-    end = {"inertialize": "its end inertialized onto the goal pose, planted feet kept by leg IK",
+    end = {"planted": "its end inertialized onto the goal pose placed on the simulation's "
+                      "planted foot, feet kept by leg IK",
+           "inertialize": "its end inertialized onto the goal pose, planted feet kept by leg IK",
            "linear": "its last 0.2 s blended linearly onto the goal pose (the thesis's end)"}
     note = ('<p class="caption">Lower is better; green marks the better of the exported '
             'physics clip and the crossfade. <i>Unblended</i>: the simulated motion alone, before '

@@ -251,7 +251,7 @@ def test_spec_json_round_trip(tmp_path):
 
 def test_export_end_option(tmp_path):
     m = load(tmp_path, BASE)
-    assert m.export_end == "inertialize"  # the default outside the thesis manifests
+    assert m.export_end == "planted"  # the default outside the thesis manifests
     linear = load(tmp_path, BASE + '\n[export]\nend = "linear"\n')
     assert linear.export_end == "linear"
     # how clips are exported does not change the runs: the run directory keeps resuming

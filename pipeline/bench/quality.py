@@ -31,6 +31,7 @@ QUICK = {"samples": 16, "random_samples": 8, "batch_size": 8}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from pipeline.motion.end_treatment import END_TREATMENTS
     from pipeline.samplers import DEFAULT_SAMPLER, SAMPLER_NAMES
 
     parser.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=SAMPLER_NAMES,
@@ -40,17 +41,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tiny budgets (16 samples per run): checks the bench, not quality")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="run directory (default runs/bench-quality-<sampler>[-quick])")
+    parser.add_argument("--transitions", default=None, metavar="A-B,...",
+                        help="only these transitions (names as in the JSON, e.g. stand-crouch)")
+    parser.add_argument("--end", default=None, choices=END_TREATMENTS,
+                        help="the exported clips' end treatment (default: the manifest's)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="CPUs of the embedded local Ray (default: all cores)")
 
 
-def bench_manifest(*, sampler: str, seeds: int, quick: bool):
-    """The bench's manifest with the sampler, seeds and (``quick``) budgets applied."""
+def bench_manifest(*, sampler: str, seeds: int, quick: bool,
+                   only: tuple[str, ...] | None = None):
+    """The bench's manifest with the sampler, seeds and (``quick``) budgets applied, and
+    only the transitions named in ``only`` (ValueError naming an unknown one)."""
     from pipeline.manifest import load_manifest
     from pipeline.paths import manifests_dir
 
     m = load_manifest(manifests_dir() / "bench-quality.toml")
     transitions = m.transitions
+    if only:
+        names = [t.name for t in transitions]
+        unknown = [n for n in only if n not in names]
+        if unknown:
+            raise ValueError(f"--transitions: unknown {', '.join(unknown)}; "
+                             f"bench-quality.toml has {', '.join(names)}")
+        transitions = tuple(t for t in transitions if t.name in only)
     if quick:
         transitions = tuple(dataclasses.replace(t, settings=dataclasses.replace(
             t.settings, **QUICK)) for t in transitions)
@@ -64,11 +78,18 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         print("error: --seeds must be >= 1")
         return 2
-    manifest = bench_manifest(sampler=args.sampler, seeds=args.seeds, quick=args.quick)
+    only = tuple(n.strip() for n in args.transitions.split(",")) if args.transitions else None
+    try:
+        manifest = bench_manifest(sampler=args.sampler, seeds=args.seeds, quick=args.quick,
+                                  only=only)
+    except ValueError as exc:
+        print(f"error: {exc}")
+        return 2
     out = Path(args.out or f"runs/bench-quality-{args.sampler}{'-quick' if args.quick else ''}")
+    end = args.end or manifest.export_end
     s = manifest.transitions[0].settings
     print(f"bench quality: {len(manifest.transitions)} transitions x {args.seeds} seed(s), "
-          f"{s.samples} samples each, sampler {args.sampler}, end {manifest.export_end} -> {out}",
+          f"{s.samples} samples each, sampler {args.sampler}, end {end} -> {out}",
           flush=True)
     summary = run_manifest(manifest, out, workers=args.workers)
     if summary.interrupted:
@@ -77,17 +98,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"runs: {summary.runs_done} done, {summary.runs_skipped} already done, "
           f"{summary.runs_failed} failed; {summary.evaluations:,} evaluations in "
           f"{summary.wall_s:.0f} s", flush=True)
-    export_run(out)
-    results = measure_run(out)
+    export_run(out, end=end)
+    results = measure_run(out, end=end)
     for name, res in results.items():
         print_transition(name, res)
     print(json.dumps(summary_json(results), allow_nan=False))
     return 0
 
 
-def measure_run(run_dir: Path) -> dict[str, dict]:
+def measure_run(run_dir: Path, *, end: str | None = None) -> dict[str, dict]:
     """transition -> {"row", "motion" (None without an ok run), "error"} for a run directory
-    that has been exported."""
+    that has been exported (``end``: its end treatment; None: the run's manifest's)."""
     from reports.data import load_run_dir
     from reports.transitions import best_runs, build_motion, describe_failure
 
@@ -98,7 +119,7 @@ def measure_run(run_dir: Path) -> dict[str, dict]:
                "runs": data.runs[data.runs["transition"] == name]}
         if row is not None:
             try:
-                res["motion"] = build_motion(data.root, row)
+                res["motion"] = build_motion(data.root, row, end=end)
             except Exception as exc:  # noqa: BLE001 - reported per transition
                 res["error"] = describe_failure(exc)
         out[name] = res

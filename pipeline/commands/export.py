@@ -22,9 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=float, default=30.0, help="export frame rate (default 30)")
     parser.add_argument("--bvh-scale", type=float, default=100.0, metavar="UNITS",
                         help="BVH units per metre (default 100: centimetres; 1: metres)")
-    parser.add_argument("--end", choices=("inertialize", "linear"), default=None,
+    parser.add_argument("--end", choices=("planted", "inertialize", "linear"), default=None,
                         help="how the clip reaches the goal pose (default: the manifest's "
-                             "[export] end, inertialize unless it says linear)")
+                             "[export] end, planted unless it says otherwise)")
     parser.add_argument("--validate", action="store_true",
                         help="run the Khronos glTF-Validator on the GLB files written")
 

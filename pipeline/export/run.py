@@ -148,7 +148,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     """Export every transition of ``run_dir`` into ``run_dir/clips/<transition>/``.
 
     formats: any of "glb", "bvh"; fps: export frame rate (Hz); bvh_scale: BVH units per metre
-    (100 = centimetres); end: the end treatment ("inertialize", "linear"; None: the
+    (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
     manifest's). Raises StoreError when ``run_dir`` is not a run directory.
     """
     from pipeline.motion.end_treatment import END_TREATMENTS

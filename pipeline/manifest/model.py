@@ -113,7 +113,7 @@ class Manifest:
     source: the manifest file (absolute); base_dir: where its relative paths were resolved;
     samplers / repeats: what unscheduled transitions run; sampler_options: extra
     ``SamplerConfig`` fields (name, value) for every sampler; scale: the ``--scale`` applied;
-    export_end: how exported clips reach the goal pose ("inertialize" or "linear").
+    export_end: how exported clips reach the goal pose ("planted", "inertialize" or "linear").
     allow_start_overlap: the manifest's reason to accept obstacles that intersect a start
     pose ("" = refused); warnings: what validation accepted but the user should hear
     (the CLI prints them; not part of the manifest's identity).
@@ -134,7 +134,7 @@ class Manifest:
     sampler_options: tuple[tuple[str, float], ...] = ()
     description: str = ""
     scale: float = 1.0
-    export_end: str = "inertialize"  # [export] end: the clip's end treatment (end_treatment.py)
+    export_end: str = "planted"  # [export] end: the clip's end treatment (end_treatment.py)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
 

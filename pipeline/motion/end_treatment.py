@@ -1,20 +1,26 @@
 """The end of the exported clip: how the simulated motion reaches the goal pose (issue 12).
 
-The simulation stops near, not on, the goal pose; the clip must end exactly on it. Two
+The simulation stops near, not on, the goal pose; the clip must end exactly on it. Three
 treatments of the last part of the clip (``END_TREATMENTS``):
 
 - ``"linear"``: the thesis's (8.3, DESIGN §7): the last ``BLEND_TIME`` = 0.2 s blended
   linearly, in joint space, onto the goal pose (``trajectory.linear_end``). It keeps the
   position continuous but not the velocity, and a body that fell 17 cm short is dragged there
   in 0.2 s, feet and all.
-- ``"inertialize"`` (default, DESIGN §14): the remaining offset decays with continuous velocity,
+- ``"planted"`` (default): ``"inertialize"`` below, with two changes made by
+  ``trajectory.clip_of_rollout``: the goal pose is placed where its anchor foot stands exactly
+  on the simulation's planted foot (``pipeline.motion.placement``: no step for that foot, the
+  root's ground offset a weight shift), and the root's ground-plane velocity is inertialized
+  too (``ground_velocity``: the dv W h_v term moves no position at the window's end, but the
+  clip enters the target at the target's speed instead of the simulation's).
+- ``"inertialize"`` (DESIGN §14): the remaining offset decays with continuous velocity,
   and feet that are on the ground stay there:
 
   1. offset: ``d`` = the goal pose minus the simulated end pose (MuJoCo tangent vector,
      (6 + J,): root translation, root rotation vector, hinge angles), and ``dv`` = the goal
      state's velocity minus the simulation's at the cut. The root's ground-plane translation
-     gets no velocity term: it comes from the simulation (with the "achieved" anchor its offset
-     is 0 too, so the whole body is never slid onto the goal).
+     gets no velocity term unless ``ground_velocity``: it comes from the simulation (with the
+     "achieved" anchor its offset is 0 too, so the whole body is never slid onto the goal).
   2. correction: c(t) = d h_p(u) + dv W h_v(u), u = (t - (T - W)) / W on the window [T - W, T];
      quintic Hermite bases with c, c', c'' = 0 at the window's start (the clip leaves the
      simulation without a kink) and c = d, c' = dv, c'' = 0 at its end (the clip arrives on the
@@ -45,8 +51,8 @@ import numpy as np
 
 from pipeline.motion.leg_ik import LegSolver, solver_for
 
-END_TREATMENTS = ("inertialize", "linear")
-DEFAULT_END = "inertialize"
+END_TREATMENTS = ("inertialize", "planted", "linear")
+DEFAULT_END = "planted"
 PEAK_SPEED = 0.6  # m/s: the correction's peak bone speed that sets the window length
 MIN_WINDOW = 0.2  # s
 MAX_WINDOW = 1.0  # s
@@ -83,11 +89,12 @@ def window_length(offset_m: float, duration: float) -> float:
 
 
 def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
-                v_goal: np.ndarray) -> np.ndarray:
+                v_goal: np.ndarray, *, ground_velocity: bool = False) -> np.ndarray:
     """The clip's frames (F, 7 + J) at ``times`` (F,) s with the inertialized end.
 
     sim: the simulated motion up to the cut (a ``Clip``, any frame rate); goal (7 + J,): the
-    clip's last frame; v_goal (6 + J,): the goal state's MuJoCo velocity.
+    clip's last frame; v_goal (6 + J,): the goal state's MuJoCo velocity. ground_velocity:
+    also bring the root's ground-plane velocity to the goal's (else it stays the simulation's).
     """
     solver = solver_for(rig_name)
     m = solver.model
@@ -97,7 +104,8 @@ def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
         return np.array([goal], dtype=float)
     d = _difference(m, out[-1], goal)
     dv = np.asarray(v_goal, float) - v_end
-    dv[:2] = 0.0  # the root's ground-plane motion is the simulation's
+    if not ground_velocity:
+        dv[:2] = 0.0  # the root's ground-plane motion is the simulation's
     size = _bone_offset(solver, out[-1], goal)
     if max(size, np.abs(d).max(), np.abs(dv).max()) < 1e-12:
         out[-1] = goal

@@ -163,21 +163,23 @@ class LegSolver:
         return (np.append(res, YAW_WEIGHT * yaw_err),
                 np.vstack([jac, YAW_WEIGHT * dyaw[None]]))
 
-    def lowest_foot_point(self, leg: Leg, origin: np.ndarray, rot: np.ndarray) -> float:
-        """Lowest world z (m) of the foot's box geoms with the foot body at (origin, rot)."""
+    def foot_corners(self, leg: Leg) -> np.ndarray:
+        """(P, 3) corners of the foot's box geoms in the foot body's frame (m); other geoms
+        the corners of their bounding cube."""
         m = self.model
-        low = np.inf
+        out = []
         for g in leg.foot_geoms:
-            corners = _SIGNS * m.geom_size[g]
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
                 gq = np.zeros(9)
                 mujoco.mju_quat2Mat(gq, m.geom_quat[g])
-                local = m.geom_pos[g] + corners @ gq.reshape(3, 3).T
+                out.append(m.geom_pos[g] + (_SIGNS * m.geom_size[g]) @ gq.reshape(3, 3).T)
             else:
-                local = m.geom_pos[g] + _SIGNS * m.geom_rbound[g]
-            low = min(low, float((origin + local @ rot.T)[:, 2].min()))
-        return low
+                out.append(m.geom_pos[g] + _SIGNS * m.geom_rbound[g])
+        return np.concatenate(out)
 
+    def lowest_foot_point(self, leg: Leg, origin: np.ndarray, rot: np.ndarray) -> float:
+        """Lowest world z (m) of the foot's box geoms with the foot body at (origin, rot)."""
+        return float((origin + self.foot_corners(leg) @ rot.T)[:, 2].min())
 
     def lowest_point(self, qpos: np.ndarray) -> float:
         """Lowest world z (m) of the whole body in pose ``qpos`` (box corners; capsule and

@@ -3,12 +3,17 @@
 The cut trajectory (simulated frames up to i_max) resampled at the export frame rate, its end
 treated so the clip ends exactly on the target clip's frame at its enter time (``end``):
 
-- ``"inertialize"`` (default): the remaining offset decays with continuous velocity and planted
-  feet stay planted (``pipeline.motion.end_treatment``, issue 12);
+- ``"planted"`` (default): ``"inertialize"`` onto the goal pose placed on the foot the
+  simulation planted (``pipeline.motion.placement``), the root's ground velocity inertialized
+  too, so the clip enters the target at the target's speed;
+- ``"inertialize"``: the remaining offset decays with continuous velocity and planted
+  feet stay planted (``pipeline.motion.end_treatment``, issue 12), at the "achieved" anchor,
+  the root's ground velocity the simulation's;
 - ``"linear"``: the thesis's: the last ``BLEND_TIME`` seconds blended linearly into the goal
   pose (kept for the thesis manifests and for comparison).
 
-Where that last frame stands (``anchor``):
+Where that last frame stands (``anchor``; with ``"achieved"``, the ``"planted"`` end moves it
+further, onto the simulation's planted foot):
 
 - ``"achieved"`` (default): the target's pose and heading as the goal transform places them,
   but at the ground position (x, y) the simulated character actually reached at the cut. The
@@ -70,7 +75,14 @@ def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = 
     else:
         from pipeline.motion.end_treatment import inertialize
 
-        out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel)
+        planted = end == "planted"
+        if planted and anchor == "achieved":  # the goal pose stands on the planted foot
+            from pipeline.motion.leg_ik import solver_for
+            from pipeline.motion.placement import planted_placement
+
+            goal = planted_placement(solver_for(problem.rig.name), sim.qpos[-1], goal)
+        out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
+                          ground_velocity=planted)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
              "anchor": anchor, "end": end}
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)

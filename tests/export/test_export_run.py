@@ -172,7 +172,7 @@ def test_metrics_of_the_exported_clip_equal_the_reports(exported, run_dir):
 
     row = best_runs(load_runs(run_dir), {}, run_dir)["stand-crouch"]
     motion = build_motion(run_dir, row)
-    assert motion.end == "inertialize"  # the manifest's default
+    assert motion.end == "planted"  # the manifest's default
     spec = spec_from_json(row["spec_json"])
     src = load_clip(spec.source.clip, rig=spec.rig).sample(spec.source.at)
     seams = ClipKinematics.of(RIG, np.array([motion.before[-1], src, motion.after[0],

@@ -145,7 +145,7 @@ def test_position_and_velocity_continuous_at_both_ends_of_the_window(stand):
 
 def test_clip_ends_on_the_goal_pose_with_planted_feet(stand_crouch):
     x = stand_crouch.initial_guess()
-    clip = transition_clip(stand_crouch, x, fps=30)
+    clip = transition_clip(stand_crouch, x, fps=30, end="inertialize")
     rollout = stand_crouch.simulate(x[None])[0]
     res = stand_crouch.score(rollout)
     goal = end_pose(stand_crouch, rollout.qpos[res.i_max])

@@ -138,13 +138,16 @@ def test_transition_clip_ends_on_the_goal_pose(stand_crouch):
     goal = stand_crouch.goal.state.qpos
     strict = transition_clip(stand_crouch, x, fps=30, anchor="goal")
     assert np.array_equal(strict.qpos[-1], goal)
-    achieved = transition_clip(stand_crouch, x, fps=30)
+    achieved = transition_clip(stand_crouch, x, fps=30, end="inertialize")
     rollout = stand_crouch.simulate(x[None])[0]
     cut = rollout.qpos[stand_crouch.score(rollout).i_max]
     assert np.array_equal(achieved.qpos[-1, 2:], goal[2:])
     assert np.array_equal(achieved.qpos[-1, :2], cut[:2])
     assert heading_of(achieved.qpos[-1]) == pytest.approx(heading_of(goal))
     assert achieved.qpos[0] == pytest.approx(stand_crouch.start.qpos)
+    # the planted end keeps the literal goal placement when asked for it
+    assert np.array_equal(transition_clip(stand_crouch, x, fps=30, anchor="goal",
+                                          end="planted").qpos[-1], goal)
 
 
 def test_evaluate_command_prints_the_same_text_twice(capsys):

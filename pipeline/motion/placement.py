@@ -1,0 +1,64 @@
+"""Where the clip's last frame stands on the ground: the "planted" placement (issue 12).
+
+The clip ends exactly on the target's pose, turned as the goal transform turns it. Its ground
+position (x, y) is a choice (``trajectory.ANCHORS``):
+
+- ``"achieved"``: the simulated root's x, y at the cut. The goal pose's feet then stand
+  wherever that root puts them, often 0.2-0.3 m from the simulated feet, so the end has to take
+  a step per foot (lift-off, swing, landing) inside a clip of under a second.
+- ``"planted"`` (this module): the x, y at which one of the goal pose's feet stands exactly
+  where the simulation planted it at the cut: the lowest of the feet whose lowest point is
+  within ``CONTACT_HEIGHT`` of the ground (the one the weight is on). That foot needs no step;
+  the other steps (or slides, if it moves under ``end_treatment.STEP_MIN``) by the difference
+  between the two poses' stances only, and the root's ground offset becomes a weight shift over
+  the planted foot, decayed by the end treatment like every other offset. Matching both feet on
+  average instead was measured: both feet then step or slide, 1.5-10x the jerk of the one-foot
+  anchor on bench quality (``docs/export.md``). With no planted foot (the character is in the
+  air) it is the achieved position. The pose itself and its heading are untouched: the clip still
+  ends on the target's pose, at a ground position the character actually stands on.
+
+Positions in m (world frame, Z up).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.motion.leg_ik import LegSolver
+
+CONTACT_HEIGHT = 0.02  # m: a foot this close to the ground is planted (as reports.metrics)
+
+
+def planted_feet(solver: LegSolver, qpos: np.ndarray) -> list[int]:
+    """Indices into ``solver.legs`` of the feet of pose ``qpos`` (7 + J,) on the ground."""
+    out = []
+    for i, leg in enumerate(solver.legs):
+        p, r = solver.foot_frame(qpos, leg)
+        if solver.lowest_foot_point(leg, p, r) <= CONTACT_HEIGHT:
+            out.append(i)
+    return out
+
+
+def anchor_foot(solver: LegSolver, cut_q: np.ndarray) -> int | None:
+    """Index into ``solver.legs`` of the foot the placement keeps exactly: the lowest of the
+    feet planted in pose ``cut_q`` (7 + J,), the one the body's weight is most surely on;
+    None when no foot is planted."""
+    feet = planted_feet(solver, cut_q)
+    if not feet:
+        return None
+    low = [solver.lowest_foot_point(solver.legs[i], *solver.foot_frame(cut_q, solver.legs[i]))
+           for i in feet]
+    return feet[int(np.argmin(low))]
+
+
+def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray) -> np.ndarray:
+    """``goal_q`` (7 + J,) moved on the ground plane so that its anchor foot's ankle
+    (``anchor_foot``) stands exactly where the simulated pose ``cut_q`` (7 + J,) has it; only
+    qpos[0:2] change (``goal_q`` itself when no foot is planted)."""
+    goal = np.array(goal_q, dtype=float)
+    i = anchor_foot(solver, cut_q)
+    if i is None:
+        return goal
+    leg = solver.legs[i]
+    goal[:2] += solver.foot_frame(cut_q, leg)[0][:2] - solver.foot_frame(goal, leg)[0][:2]
+    return goal

@@ -1,0 +1,109 @@
+"""The "planted" end (issue 12): the goal pose placed on the simulation's planted foot, and
+the root's ground velocity inertialized into the target."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from pipeline.clips import Clip, load_clip
+from pipeline.motion import end_treatment as et
+from pipeline.motion.leg_ik import solver_for
+from pipeline.motion.placement import anchor_foot, planted_feet, planted_placement
+from pipeline.motion.trajectory import end_pose, simulated_frames, transition_clip
+
+RIG = "humanoid30"
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return solver_for(RIG)
+
+
+@pytest.fixture(scope="module")
+def crouch():
+    return load_clip("crouch", rig=RIG).sample(0.0)
+
+
+def _feet(solver, q):
+    return [solver.foot_frame(q, leg)[0] for leg in solver.legs]
+
+
+def test_placement_puts_the_goal_feet_on_the_planted_feet(solver, crouch):
+    # hand-made: the simulation ends on the goal pose itself, 0.23 m forward and 0.07 m left
+    # of where the achieved anchor (its root) would put it: both feet planted
+    sim_end = crouch.copy()
+    sim_end[:2] += (0.23, 0.07)
+    assert planted_feet(solver, sim_end) == [0, 1]
+    goal = crouch.copy()
+    goal[:2] = sim_end[:2] + (-0.11, 0.05)  # the achieved anchor's placement, mispositioned
+    placed = planted_placement(solver, sim_end, goal)
+    np.testing.assert_array_equal(placed[2:], goal[2:])  # the pose and heading untouched
+    for a, b in zip(_feet(solver, placed), _feet(solver, sim_end)):
+        assert np.linalg.norm(a - b) < 1e-3
+
+
+def test_the_anchor_foot_is_kept_exactly_and_only_it(solver, crouch):
+    # the simulated stance is wider than the goal's: the lowest planted foot is kept exactly
+    sim_end = crouch.copy()
+    left = solver.legs[0]
+    forward = solver.foot_frame(crouch, left)[1][:, 0]
+    sim_end = solver.solve(sim_end, left, _feet(solver, crouch)[0] + (0.0, 0.06, 0.01), forward)
+    i = anchor_foot(solver, sim_end)
+    assert i == 1  # the right foot is the lower one (the left was lifted 1 cm)
+    placed = planted_placement(solver, sim_end, crouch)
+    assert np.linalg.norm(_feet(solver, placed)[1] - _feet(solver, sim_end)[1]) < 1e-9
+    assert np.linalg.norm(_feet(solver, placed)[0][:2] - _feet(solver, sim_end)[0][:2]) > 0.05
+    # in the air: no planted foot, no move
+    air = crouch.copy()
+    air[2] += 0.3
+    assert anchor_foot(solver, air) is None
+    np.testing.assert_array_equal(planted_placement(solver, air, crouch), crouch)
+
+
+def _moving_clip(stand, fps=240.0, duration=0.8):
+    """A hand-made motion in the air whose root drifts forward at 0.2 m/s."""
+    n = int(round(duration * fps)) + 1
+    t = np.arange(n) / fps
+    q = np.tile(stand, (n, 1))
+    q[:, 2] += 0.5
+    q[:, 0] += 0.2 * t
+    return Clip("made", RIG, fps, q)
+
+
+@pytest.mark.parametrize("ground_velocity", [False, True])
+def test_ground_velocity_is_inertialized_only_when_asked(ground_velocity):
+    stand = load_clip("stand", rig=RIG).sample(1.0)
+    sim = _moving_clip(stand)
+    fps = 240.0
+    times, frames = simulated_frames(sim, fps)
+    goal = sim.qpos[-1].copy()
+    goal[7:10] += 0.1  # some offset, so there is a window
+    v_goal = np.zeros(len(goal) - 1)
+    v_goal[0:2] = (1.2, -0.3)  # the target walks off at 1.2 m/s, drifting right
+    out = et.inertialize(RIG, sim, times, goal, v_goal, ground_velocity=ground_velocity)
+    np.testing.assert_array_equal(out[-1], goal)  # ends on the goal pose either way
+    v_last = (out[-1, :2] - out[-2, :2]) * fps
+    want = (1.2, -0.3) if ground_velocity else (0.2, 0.0)
+    np.testing.assert_allclose(v_last, want, atol=0.02)
+    # continuous: the 1 m/s change is spread over the window (>= 0.2 s = 48 frames), no jump
+    assert np.abs(np.diff(np.diff(out[:, :2], axis=0), axis=0)).max() * fps < 0.1
+
+
+def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
+    x = stand_crouch.initial_guess()
+    clip = transition_clip(stand_crouch, x, fps=30)  # the default end
+    assert clip.notes["end"] == "planted"
+    rollout = stand_crouch.simulate(x[None])[0]
+    res = stand_crouch.score(rollout)
+    cut = rollout.qpos[res.i_max]
+    goal = planted_placement(solver, cut, end_pose(stand_crouch, cut))
+    np.testing.assert_allclose(clip.qpos[-1], goal, atol=1e-12)  # the goal pose, placed
+    i = anchor_foot(solver, cut)
+    assert i is not None
+    assert np.linalg.norm(_feet(solver, clip.qpos[-1])[i][:2] - _feet(solver, cut)[i][:2]) < 1e-3
+    assert min(solver.lowest_point(q) for q in clip.qpos) > -0.005  # no body below ground
+    v = np.zeros(solver.model.nv)
+    mujoco.mj_differentiatePos(solver.model, v, 1.0, cut, goal)
+    assert np.abs(v[2:]).max() > 0  # a real offset was decayed
