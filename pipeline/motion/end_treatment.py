@@ -89,12 +89,16 @@ def window_length(offset_m: float, duration: float) -> float:
 
 
 def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
-                v_goal: np.ndarray, *, ground_velocity: bool = False) -> np.ndarray:
+                v_goal: np.ndarray, *, ground_velocity: bool = False, hold_feet: bool = False,
+                window: float | None = None) -> np.ndarray:
     """The clip's frames (F, 7 + J) at ``times`` (F,) s with the inertialized end.
 
     sim: the simulated motion up to the cut (a ``Clip``, any frame rate); goal (7 + J,): the
     clip's last frame; v_goal (6 + J,): the goal state's MuJoCo velocity. ground_velocity:
     also bring the root's ground-plane velocity to the goal's (else it stays the simulation's).
+    hold_feet: a foot planted when the window starts stays there until it moves to the goal's
+    (else it follows the simulated foot). window: the window's length (s; None: from the
+    offset, ``window_length``).
     """
     solver = solver_for(rig_name)
     m = solver.model
@@ -111,13 +115,12 @@ def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
         out[-1] = goal
         return out
     T = float(times[-1])
-    W = window_length(max(size, 1e-3), T)
+    W = window_length(max(size, 1e-3), T) if window is None else min(float(window), T)
     u = (np.asarray(times, float) - (T - W)) / W
     h_p, h_v = hermite5(u)
-    window = np.flatnonzero(u > 0)
-    for k in window:
+    for k in np.flatnonzero(u > 0):
         mujoco.mj_integratePos(m, out[k], d * h_p[k] + dv * W * h_v[k], 1.0)
-    _plant_feet(solver, frames, out, times, window, T, W)
+    _plant_feet(solver, frames, out, times, np.flatnonzero(u > 0), T, W, hold=hold_feet)
     out[-1] = goal
     return out
 
@@ -155,7 +158,7 @@ def _bone_offset(solver: LegSolver, qa: np.ndarray, qb: np.ndarray) -> float:
 
 
 def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.ndarray,
-                window: np.ndarray, T: float, W: float) -> None:
+                window: np.ndarray, T: float, W: float, *, hold: bool = False) -> None:
     """Leg IK and the ground guard on the window's frames (not the last), in place.
 
     The guard's height changes are found frame by frame, then smoothed (a raise is never made
@@ -164,7 +167,7 @@ def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.n
     frames = window[:-1]
     if len(frames) < 1:
         return
-    paths = [_FootPath(solver, leg, sim, out[-1], window) for leg in solver.legs]
+    paths = [_FootPath(solver, leg, sim, out[-1], window, hold=hold) for leg in solver.legs]
     _schedule_steps(paths, T, W)
     goals = {int(k): [path.at(int(k), float(times[k])) for path in paths] for k in frames}
     base = out.copy()
@@ -228,9 +231,16 @@ class _FootPath:
     a slow slide for a short move, a lifted step for a long one (module docstring, step 4)."""
 
     def __init__(self, solver: LegSolver, leg, sim: np.ndarray, goal_q: np.ndarray,
-                 window: np.ndarray):
+                 window: np.ndarray, *, hold: bool = False):
         self.solver, self.leg = solver, leg
         self.sim = {int(k): solver.foot_frame(sim[k], leg) for k in window}
+        self.low = {k: solver.lowest_foot_point(leg, *f) for k, f in self.sim.items()}
+        first = self.sim[int(window[0])]
+        self.hold = hold
+        if hold and solver.lowest_foot_point(leg, *first) <= CONTACT_HEIGHT:
+            # planted when the window starts: it stays there (the simulation's own rolling
+            # and shuffling inside the window is not followed) until it moves to the goal's
+            self.sim = {k: first for k in self.sim}
         end_p, end_r = self.sim[int(window[-1])]
         self.goal_p, goal_r = solver.foot_frame(goal_q, leg)
         self.goal_f = goal_r[:, 0]
@@ -252,13 +262,13 @@ class _FootPath:
         f /= np.linalg.norm(f)
         # a foot on the ground stays on it (rolling to the goal's foot angle about its sole),
         # one in the air never goes lower than the ground or the goal's foot
-        sim_low = self.solver.lowest_foot_point(self.leg, p0, r0)
+        sim_low = self.low[k]  # the simulated foot's own, held or not
         rot = _turned(r0, f)
         low = self.solver.lowest_foot_point(self.leg, p, rot)
         self.grounded = sim_low <= CONTACT_HEIGHT
         if self.grounded:
             goal_low = sim_low + s * (self.goal_low - sim_low)
-            p[2] += goal_low - low
+            p[2] += (1.0 - s) * (goal_low - low) if self.hold else goal_low - low
         else:
             p[2] += max(0.0, min(0.0, self.goal_low) - low)
         if self.stepping:

@@ -51,14 +51,35 @@ def anchor_foot(solver: LegSolver, cut_q: np.ndarray) -> int | None:
     return feet[int(np.argmin(low))]
 
 
-def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray) -> np.ndarray:
+def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray, *,
+                      stance_q: np.ndarray | None = None) -> np.ndarray:
     """``goal_q`` (7 + J,) moved on the ground plane so that its anchor foot's ankle
-    (``anchor_foot``) stands exactly where the simulated pose ``cut_q`` (7 + J,) has it; only
-    qpos[0:2] change (``goal_q`` itself when no foot is planted)."""
+    (``anchor_foot`` of the simulated pose at the cut ``cut_q`` (7 + J,)) stands exactly where
+    the simulation has it: in ``stance_q`` (7 + J,; the pose where the end window starts) if
+    the foot is planted there, else in ``cut_q``. Only qpos[0:2] change (``goal_q`` itself
+    when no foot is planted at the cut)."""
     goal = np.array(goal_q, dtype=float)
     i = anchor_foot(solver, cut_q)
     if i is None:
         return goal
+    where = cut_q
+    if stance_q is not None and i in planted_feet(solver, stance_q):
+        where = stance_q
     leg = solver.legs[i]
-    goal[:2] += solver.foot_frame(cut_q, leg)[0][:2] - solver.foot_frame(goal, leg)[0][:2]
+    goal[:2] += solver.foot_frame(where, leg)[0][:2] - solver.foot_frame(goal, leg)[0][:2]
     return goal
+
+
+def planted_end(solver: LegSolver, frames: np.ndarray, times: np.ndarray,
+                goal_q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The "planted" end's goal pose (7 + J,) and window (s) for the simulated motion
+    ``frames`` (F, 7 + J) at ``times`` (F,) s ending near ``goal_q`` (7 + J,): placed on the
+    anchor foot at the cut to size the window, then on that foot where the window starts (the
+    end holds a foot planted there, ``end_treatment.inertialize(hold_feet=True)``)."""
+    from pipeline.motion.end_treatment import _bone_offset, window_length
+
+    T = float(times[-1])
+    first = planted_placement(solver, frames[-1], goal_q)
+    W = window_length(max(_bone_offset(solver, frames[-1], first), 1e-3), T)
+    k0 = min(int(np.searchsorted(times, T - W, side="right")), len(frames) - 1)
+    return planted_placement(solver, frames[-1], goal_q, stance_q=frames[k0]), W

@@ -75,14 +75,16 @@ def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = 
     else:
         from pipeline.motion.end_treatment import inertialize
 
-        planted = end == "planted"
+        planted, W = end == "planted", None
         if planted and anchor == "achieved":  # the goal pose stands on the planted foot
+            from pipeline.motion.end_treatment import sim_frames
             from pipeline.motion.leg_ik import solver_for
-            from pipeline.motion.placement import planted_placement
+            from pipeline.motion.placement import planted_end
 
-            goal = planted_placement(solver_for(problem.rig.name), sim.qpos[-1], goal)
+            solver = solver_for(problem.rig.name)
+            goal, W = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
         out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
-                          ground_velocity=planted)
+                          ground_velocity=planted, hold_feet=planted, window=W)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
              "anchor": anchor, "end": end}
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)

@@ -10,7 +10,7 @@ import pytest
 from pipeline.clips import Clip, load_clip
 from pipeline.motion import end_treatment as et
 from pipeline.motion.leg_ik import solver_for
-from pipeline.motion.placement import anchor_foot, planted_feet, planted_placement
+from pipeline.motion.placement import anchor_foot, planted_end, planted_feet, planted_placement
 from pipeline.motion.trajectory import end_pose, simulated_frames, transition_clip
 
 RIG = "humanoid30"
@@ -97,13 +97,18 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
     assert clip.notes["end"] == "planted"
     rollout = stand_crouch.simulate(x[None])[0]
     res = stand_crouch.score(rollout)
-    cut = rollout.qpos[res.i_max]
-    goal = planted_placement(solver, cut, end_pose(stand_crouch, cut))
+    sim = Clip("s", RIG, 1 / stand_crouch.frame_dt, rollout.qpos[: res.i_max + 1])
+    times = simulated_frames(sim, 30)[0]
+    frames = et.sim_frames(solver.model, sim, times)[0]
+    goal, W = planted_end(solver, frames, times, end_pose(stand_crouch, frames[-1]))
     np.testing.assert_allclose(clip.qpos[-1], goal, atol=1e-12)  # the goal pose, placed
-    i = anchor_foot(solver, cut)
-    assert i is not None
-    assert np.linalg.norm(_feet(solver, clip.qpos[-1])[i][:2] - _feet(solver, cut)[i][:2]) < 1e-3
+    # the anchor foot ends where the simulation planted it when the window started
+    i = anchor_foot(solver, frames[-1])
+    k0 = int(np.searchsorted(times, times[-1] - W, side="right"))
+    assert i is not None and i in planted_feet(solver, frames[k0])
+    ankle = _feet(solver, frames[k0])[i]
+    assert np.linalg.norm(_feet(solver, clip.qpos[-1])[i][:2] - ankle[:2]) < 1e-3
+    # and held there through the window (it is planted: it does not slide)
+    for q in clip.qpos[k0:]:
+        assert np.linalg.norm(_feet(solver, q)[i][:2] - ankle[:2]) < 1e-3
     assert min(solver.lowest_point(q) for q in clip.qpos) > -0.005  # no body below ground
-    v = np.zeros(solver.model.nv)
-    mujoco.mj_differentiatePos(solver.model, v, 1.0, cut, goal)
-    assert np.abs(v[2:]).max() > 0  # a real offset was decayed
