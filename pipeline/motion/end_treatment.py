@@ -50,6 +50,7 @@ import mujoco
 import numpy as np
 
 from pipeline.motion.leg_ik import LegSolver, solver_for
+from pipeline.motion.placement import heading_change, pivot_corner, yaw_turn
 
 END_TREATMENTS = ("inertialize", "planted", "linear")
 DEFAULT_END = "planted"
@@ -64,6 +65,7 @@ STEP_DELAY = 0.05  # fraction of a step spent lifting before the foot moves (and
 LIFT_PER_M = 0.3  # m of lift per m of step, where that is more
 GROUND_PASSES = 3
 GUARD_SMOOTHING = 3  # frames either side over which the guard's height changes are smoothed
+RAMP_TIME = 0.15  # s: the held feet's IK fades in over this much of the window's start
 
 
 def check_end(end: str) -> str:
@@ -120,7 +122,8 @@ def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
     h_p, h_v = hermite5(u)
     for k in np.flatnonzero(u > 0):
         mujoco.mj_integratePos(m, out[k], d * h_p[k] + dv * W * h_v[k], 1.0)
-    _plant_feet(solver, frames, out, times, np.flatnonzero(u > 0), T, W, hold=hold_feet)
+    _plant_feet(solver, frames, out, times, np.flatnonzero(u > 0), T, W, hold=hold_feet,
+                ramp=hold_feet)
     out[-1] = goal
     return out
 
@@ -158,7 +161,8 @@ def _bone_offset(solver: LegSolver, qa: np.ndarray, qb: np.ndarray) -> float:
 
 
 def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.ndarray,
-                window: np.ndarray, T: float, W: float, *, hold: bool = False) -> None:
+                window: np.ndarray, T: float, W: float, *, hold: bool = False,
+                ramp: bool = False) -> None:
     """Leg IK and the ground guard on the window's frames (not the last), in place.
 
     The guard's height changes are found frame by frame, then smoothed (a raise is never made
@@ -186,13 +190,26 @@ def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.n
                 break
             out[k, 2] += step
             dz[k] += step
-    if not np.any(dz):
-        return
-    smooth = _envelope(dz, GUARD_SMOOTHING)
+    if np.any(dz):
+        smooth = _envelope(dz, GUARD_SMOOTHING)
+        for k in frames:
+            q = base[k].copy()
+            q[2] += smooth[k]
+            out[k] = _solve_legs(solver, paths, q, goals[int(k)])
+    if ramp:
+        _ramp_in(solver, base, out, times, frames, T - W, min(RAMP_TIME, W))
+
+
+def _ramp_in(solver: LegSolver, base: np.ndarray, out: np.ndarray, times: np.ndarray,
+             frames: np.ndarray, start: float, span: float) -> None:
+    """Fade the legs' IK and the guard's height change in over ``span`` s from the window's
+    ``start``, in place: the IK's solution for the simulated feet is not the simulation's own
+    leg (another hip swing, foot roll), so without it the window's first frame jumps."""
+    idx = [2] + [int(a) for leg in solver.legs
+                 for a in (*leg.hip_q, leg.knee_q, leg.ankle_q)]
+    w = hermite5((np.asarray(times, float) - start) / span)[0]
     for k in frames:
-        q = base[k].copy()
-        q[2] += smooth[k]
-        out[k] = _solve_legs(solver, paths, q, goals[int(k)])
+        out[k, idx] = base[k, idx] + w[k] * (out[k, idx] - base[k, idx])
 
 
 def _solve_legs(solver: LegSolver, paths, q: np.ndarray, goals) -> np.ndarray:
@@ -236,16 +253,20 @@ class _FootPath:
         self.sim = {int(k): solver.foot_frame(sim[k], leg) for k in window}
         self.low = {k: solver.lowest_foot_point(leg, *f) for k, f in self.sim.items()}
         first = self.sim[int(window[0])]
-        self.hold = hold
-        if hold and solver.lowest_foot_point(leg, *first) <= CONTACT_HEIGHT:
-            # planted when the window starts: it stays there (the simulation's own rolling
-            # and shuffling inside the window is not followed) until it moves to the goal's
-            self.sim = {k: first for k in self.sim}
-        end_p, end_r = self.sim[int(window[-1])]
+        self.hold = hold and solver.lowest_foot_point(leg, *first) <= CONTACT_HEIGHT
         self.goal_p, goal_r = solver.foot_frame(goal_q, leg)
         self.goal_f = goal_r[:, 0]
         self.goal_low = solver.lowest_foot_point(leg, self.goal_p, goal_r)
+        self.pivot, end_p = None, self.sim[int(window[-1])][0]
+        if self.hold:
+            # planted when the window starts: it stays there (the simulation's own rolling
+            # and shuffling inside the window is not followed), turning about its pivot
+            # corner to the goal's heading, until it moves to the goal's place
+            self.sim = {k: first for k in self.sim}
+            self.pivot = pivot_corner(solver, leg, *first, sim[int(window[0]), :2])
+            end_p = self._pivoted(*first, self.goal_f)
         self.distance = float(np.linalg.norm(self.goal_p[:2] - end_p[:2]))
+        self.end_p = end_p
         self.stepping = self.distance > STEP_MIN
         self.height = float(end_p[2])
         self.start, self.span = 0.0, 1.0
@@ -257,9 +278,12 @@ class _FootPath:
         a = STEP_DELAY if self.stepping else 0.0
         s = float(hermite5((u - a) / (1.0 - 2.0 * a))[0])
         p0, r0 = self.sim[k]
-        p = p0 + s * (self.goal_p - p0)
         f = r0[:, 0] + s * (self.goal_f - r0[:, 0])
         f /= np.linalg.norm(f)
+        if self.hold:
+            p = self._pivoted(p0, r0, f) + s * (self.goal_p - self.end_p)
+        else:
+            p = p0 + s * (self.goal_p - p0)
         # a foot on the ground stays on it (rolling to the goal's foot angle about its sole),
         # one in the air never goes lower than the ground or the goal's foot
         sim_low = self.low[k]  # the simulated foot's own, held or not
@@ -274,6 +298,11 @@ class _FootPath:
         if self.stepping:
             p[2] += max(LIFT, LIFT_PER_M * self.distance) * np.sin(np.pi * u) ** 2
         return p, f
+
+    def _pivoted(self, p0: np.ndarray, r0: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The ankle (3,) of the foot (p0, r0) turned about its pivot corner to heading f."""
+        pivot = p0 + r0 @ self.pivot
+        return pivot + yaw_turn(p0 - pivot, heading_change(r0[:, 0], f))
 
 
 def _schedule_steps(paths: list[_FootPath], T: float, W: float) -> None:

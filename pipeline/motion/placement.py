@@ -39,6 +39,31 @@ def planted_feet(solver: LegSolver, qpos: np.ndarray) -> list[int]:
     return out
 
 
+def pivot_corner(solver: LegSolver, leg, origin: np.ndarray, rot: np.ndarray,
+                 root_xy: np.ndarray) -> np.ndarray:
+    """(3,) the corner (in the foot's own frame, m) a planted foot at (origin (3,), rot
+    (3, 3)) turns about: of its bottom corners (within 5 mm of its lowest), a front one (the
+    ball of the foot), the inner one (nearest the root's ground position ``root_xy`` (2,))."""
+    corners = solver.foot_corners(leg)
+    world = origin + corners @ rot.T
+    bottom = np.flatnonzero(world[:, 2] <= world[:, 2].min() + 0.005)
+    front = bottom[corners[bottom, 0] >= corners[bottom, 0].max() - 1e-9]
+    inner = front[np.argmin(np.linalg.norm(world[front, :2] - root_xy, axis=1))]
+    return corners[inner]
+
+
+def yaw_turn(vec: np.ndarray, angle: float) -> np.ndarray:
+    """``vec`` (3,) turned by ``angle`` (rad) about the vertical."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2]])
+
+
+def heading_change(a: np.ndarray, b: np.ndarray) -> float:
+    """The turn (rad, in (-pi, pi]) about the vertical from direction ``a`` (3,) to ``b``."""
+    d = np.arctan2(b[1], b[0]) - np.arctan2(a[1], a[0])
+    return float((d + np.pi) % (2 * np.pi) - np.pi)
+
+
 def anchor_foot(solver: LegSolver, cut_q: np.ndarray) -> int | None:
     """Index into ``solver.legs`` of the foot the placement keeps exactly: the lowest of the
     feet planted in pose ``cut_q`` (7 + J,), the one the body's weight is most surely on;
@@ -66,7 +91,11 @@ def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray, 
     if stance_q is not None and i in planted_feet(solver, stance_q):
         where = stance_q
     leg = solver.legs[i]
-    goal[:2] += solver.foot_frame(where, leg)[0][:2] - solver.foot_frame(goal, leg)[0][:2]
+    (pw, rw), (pg, rg) = solver.foot_frame(where, leg), solver.foot_frame(goal, leg)
+    c = pivot_corner(solver, leg, pw, rw, np.asarray(where[:2]))
+    # the corner the foot turns about stands where it stood: a foot that only changes its
+    # heading turns about it without sliding (end_treatment._FootPath)
+    goal[:2] += (pw + rw @ c)[:2] - (pg + rg @ c)[:2]
     return goal
 
 

@@ -10,7 +10,8 @@ import pytest
 from pipeline.clips import Clip, load_clip
 from pipeline.motion import end_treatment as et
 from pipeline.motion.leg_ik import solver_for
-from pipeline.motion.placement import anchor_foot, planted_end, planted_feet, planted_placement
+from pipeline.motion.placement import (anchor_foot, pivot_corner, planted_end, planted_feet,
+                                       planted_placement)
 from pipeline.motion.trajectory import end_pose, simulated_frames, transition_clip
 
 RIG = "humanoid30"
@@ -102,13 +103,21 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
     frames = et.sim_frames(solver.model, sim, times)[0]
     goal, W = planted_end(solver, frames, times, end_pose(stand_crouch, frames[-1]))
     np.testing.assert_allclose(clip.qpos[-1], goal, atol=1e-12)  # the goal pose, placed
-    # the anchor foot ends where the simulation planted it when the window started
+    # the anchor foot ends where the simulation planted it when the window started: the
+    # corner it turns about (to the goal's heading) stays put once the IK has faded in
     i = anchor_foot(solver, frames[-1])
     k0 = int(np.searchsorted(times, times[-1] - W, side="right"))
     assert i is not None and i in planted_feet(solver, frames[k0])
-    ankle = _feet(solver, frames[k0])[i]
-    assert np.linalg.norm(_feet(solver, clip.qpos[-1])[i][:2] - ankle[:2]) < 1e-3
-    # and held there through the window (it is planted: it does not slide)
-    for q in clip.qpos[k0:]:
-        assert np.linalg.norm(_feet(solver, q)[i][:2] - ankle[:2]) < 1e-3
+    leg = solver.legs[i]
+    p0, r0 = solver.foot_frame(frames[k0], leg)
+    c = pivot_corner(solver, leg, p0, r0, frames[k0, :2])
+    corner = (p0 + r0 @ c)[:2]
+    faded = k0 + int(np.ceil(et.RAMP_TIME * 30))
+    assert faded < len(times) - 1
+    moved = []
+    for q in clip.qpos[faded:]:
+        p, r = solver.foot_frame(q, leg)
+        moved.append(np.linalg.norm((p + r @ c)[:2] - corner))
+    assert moved[-1] < 1e-3  # the last frame: on the spot
+    assert max(moved) < 2e-3  # on the way (the foot's small pitch change turns about the ankle)
     assert min(solver.lowest_point(q) for q in clip.qpos) > -0.005  # no body below ground
