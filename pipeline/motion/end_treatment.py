@@ -7,12 +7,16 @@ treatments of the last part of the clip (``END_TREATMENTS``):
   linearly, in joint space, onto the goal pose (``trajectory.linear_end``). It keeps the
   position continuous but not the velocity, and a body that fell 17 cm short is dragged there
   in 0.2 s, feet and all.
-- ``"planted"`` (default): ``"inertialize"`` below, with two changes made by
-  ``trajectory.clip_of_rollout``: the goal pose is placed where its anchor foot stands exactly
-  on the simulation's planted foot (``pipeline.motion.placement``: no step for that foot, the
-  root's ground offset a weight shift), and the root's ground-plane velocity is inertialized
-  too (``ground_velocity``: the dv W h_v term moves no position at the window's end, but the
-  clip enters the target at the target's speed instead of the simulation's).
+- ``"planted"`` (default): ``"inertialize"`` below, with these changes (made by
+  ``trajectory.clip_of_rollout`` through ``placement.planted_end`` and the keyword options):
+  the goal pose is placed where its anchor foot stands exactly on the simulation's planted
+  foot when the window starts (``pipeline.motion.placement``: no step for that foot, the
+  root's ground offset a weight shift); the window is given (``window``), sized from the
+  offset to that placement; feet planted when the window starts are held there
+  (``hold_feet``, step 4); the IK and the guard fade in over ``RAMP_TIME`` (step 5); and the
+  root's ground-plane velocity is inertialized too (``ground_velocity``: the dv W h_v term
+  moves no position at the window's end, but the clip enters the target at the target's speed
+  instead of the simulation's).
 - ``"inertialize"`` (DESIGN §14): the remaining offset decays with continuous velocity,
   and feet that are on the ground stay there:
 
@@ -35,11 +39,19 @@ treatments of the last part of the clip (``END_TREATMENTS``):
      move (<= ``STEP_MIN`` on the ground plane) is spread over the whole window; a larger one
      is a step (the feet one after the other, the higher one first, each at most
      ``STEP_TIME``), the foot lifted by max(``LIFT``, ``LIFT_PER_M`` x the step) before it
-     moves (``STEP_DELAY``). Two-bone leg IK (``leg_ik``) puts the ankle there.
+     moves (``STEP_DELAY``). Two-bone leg IK (``leg_ik``) puts the ankle there. With
+     ``hold_feet``, a foot planted when the window starts does not follow the simulated foot
+     (whose rolling, mixed with the goal's foot angle, slides it): it stays where it is,
+     turning to the goal's heading about its front inner sole corner
+     (``placement.pivot_corner``), its lowest point following the simulated foot's height (a
+     straight leg would bend by degrees for a millimetre), that height correction fading out
+     as the foot arrives.
   5. ground: a frame whose body dips below the ground (below the simulated frame's own lowest
      point, if that was already below) is raised, one whose grounded foot is out of reach is
      lowered to it; those height changes are smoothed over +-``GUARD_SMOOTHING`` frames (a
-     raise never made smaller) and the legs solved again.
+     raise never made smaller) and the legs solved again. With ``hold_feet`` the legs' IK and
+     the guard's height change are faded in over the window's first ``RAMP_TIME`` (the IK's
+     solution for the simulated feet is not the simulated leg, so the first frame would jump).
 
 The last frame is the goal pose exactly. Times in s, positions in m, angles in rad.
 """

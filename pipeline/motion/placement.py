@@ -7,12 +7,14 @@ position (x, y) is a choice (``trajectory.ANCHORS``):
   wherever that root puts them, often 0.2-0.3 m from the simulated feet, so the end has to take
   a step per foot (lift-off, swing, landing) inside a clip of under a second.
 - ``"planted"`` (this module): the x, y at which one of the goal pose's feet stands exactly
-  where the simulation planted it at the cut: the lowest of the feet whose lowest point is
-  within ``CONTACT_HEIGHT`` of the ground (the one the weight is on). That foot needs no step;
+  where the simulation planted it: the anchor foot, the lowest of the feet whose lowest point
+  is within ``CONTACT_HEIGHT`` of the ground at the cut (the one the weight is on), matched at
+  its front inner sole corner (the corner the end turns it about, ``pivot_corner``) where the
+  end window starts (``planted_end``; the end holds the foot there). That foot needs no step;
   the other steps (or slides, if it moves under ``end_treatment.STEP_MIN``) by the difference
   between the two poses' stances only, and the root's ground offset becomes a weight shift over
   the planted foot, decayed by the end treatment like every other offset. Matching both feet on
-  average instead was measured: both feet then step or slide, 1.5-10x the jerk of the one-foot
+  average instead was measured: both feet then step or slide, 1.4-11x the jerk of the one-foot
   anchor on bench quality (``docs/export.md``). With no planted foot (the character is in the
   air) it is the achieved position. The pose itself and its heading are untouched: the clip still
   ends on the target's pose, at a ground position the character actually stands on.
@@ -78,9 +80,9 @@ def anchor_foot(solver: LegSolver, cut_q: np.ndarray) -> int | None:
 
 def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray, *,
                       stance_q: np.ndarray | None = None) -> np.ndarray:
-    """``goal_q`` (7 + J,) moved on the ground plane so that its anchor foot's ankle
-    (``anchor_foot`` of the simulated pose at the cut ``cut_q`` (7 + J,)) stands exactly where
-    the simulation has it: in ``stance_q`` (7 + J,; the pose where the end window starts) if
+    """``goal_q`` (7 + J,) moved on the ground plane so that its anchor foot's pivot corner
+    (``anchor_foot`` of the simulated pose at the cut ``cut_q`` (7 + J,); ``pivot_corner``)
+    stands exactly where the simulation has it: in ``stance_q`` (7 + J,; the pose where the end window starts) if
     the foot is planted there, else in ``cut_q``. Only qpos[0:2] change (``goal_q`` itself
     when no foot is planted at the cut)."""
     goal = np.array(goal_q, dtype=float)
