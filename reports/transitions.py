@@ -4,7 +4,7 @@ The best run of a transition is the one the export chose when ``clips/<transitio
 names a ``run_id``; otherwise the ok run with the highest ``best_fitness`` (over every schedule
 step and sampler, as the export does). The best clip is rebuilt from ``best/<run_id>.npy`` and
 the run's ``spec_json`` exactly as the export builds it: ``clip_of_rollout`` with the end
-treatment of the run's manifest (``[export] end``: inertialized by default, the thesis's linear
+treatment of the run's manifest (``[export] end``: "planted" by default, the thesis's linear
 blend in the thesis manifests). The crossfade (``reports.crossfade``) has the same frame count.
 
 Three motions are measured ("metrics"): the clip as exported ("physics"), the crossfade, and
