@@ -29,3 +29,20 @@ def test_quick_bench_prints_every_transition_and_the_json_keys(tmp_path, capsys)
     again = capsys.readouterr().out.strip().splitlines()
     assert "0 done, 8 already done" in "\n".join(again)
     assert json.loads(again[-1]) == result
+
+
+def test_bench_manifest_keeps_only_the_named_transitions():
+    import pytest
+
+    m = quality.bench_manifest(sampler="cma", seeds=2, quick=True,
+                               only=("crouch-stand", "stand-crouch"))
+    assert [t.name for t in m.transitions] == ["stand-crouch", "crouch-stand"]  # file order
+    assert m.repeats == 2 and m.samplers == ("cma",)
+    assert all(t.settings.samples == quality.QUICK["samples"] for t in m.transitions)
+    with pytest.raises(ValueError, match="unknown stand-fly; bench-quality.toml has"):
+        quality.bench_manifest(sampler="cma", seeds=1, quick=True, only=("stand-fly",))
+
+
+def test_unknown_transition_is_one_clear_error(capsys):
+    assert main(["bench", "quality", "--quick", "--transitions", "stand-fly"]) == 2
+    assert "--transitions: unknown stand-fly" in capsys.readouterr().out
