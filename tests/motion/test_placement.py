@@ -121,3 +121,23 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
     assert moved[-1] < 1e-3  # the last frame: on the spot
     assert max(moved) < 2e-3  # on the way (the foot's small pitch change turns about the ankle)
     assert min(solver.lowest_point(q) for q in clip.qpos) > -0.005  # no body below ground
+
+
+def test_pivot_corner_is_the_front_inner_sole_corner(solver, crouch):
+    from pipeline.motion.placement import heading_change, yaw_turn
+
+    for leg in solver.legs:
+        p, r = solver.foot_frame(crouch, leg)
+        c = pivot_corner(solver, leg, p, r, crouch[:2])
+        corners = solver.foot_corners(leg)
+        world = p + corners @ r.T
+        w = p + r @ c
+        assert w[2] <= world[:, 2].min() + 0.005  # on the sole
+        assert c[0] == pytest.approx(corners[:, 0].max())  # at the front (the ball)
+        other = [x for x in world if abs(x[2] - w[2]) < 0.005 and np.linalg.norm(x - w) > 1e-6
+                 and (r.T @ (x - p))[0] > c[0] - 1e-9]
+        assert all(np.linalg.norm(w[:2] - crouch[:2]) <= np.linalg.norm(x[:2] - crouch[:2])
+                   for x in other)  # the inner one
+    assert heading_change(np.array([1.0, 0, 0]), np.array([0, 1.0, 0])) == pytest.approx(np.pi / 2)
+    np.testing.assert_allclose(yaw_turn(np.array([1.0, 0, 0.3]), np.pi / 2), [0, 1.0, 0.3],
+                               atol=1e-12)
