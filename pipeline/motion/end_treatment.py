@@ -210,6 +210,19 @@ def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.n
             out[k] = _solve_legs(solver, paths, q, goals[int(k)])
     if ramp:
         _ramp_in(solver, base, out, times, frames, T - W, min(RAMP_TIME, W))
+        _raise_above(solver, sim, out, frames)
+
+
+def _raise_above(solver: LegSolver, sim: np.ndarray, out: np.ndarray,
+                 frames: np.ndarray) -> None:
+    """Raise, in place, any frame still below the ground (below the simulated frame's own
+    lowest point, if that was lower) after the fade-in or the guard's lowering for a foot out
+    of reach: the raises smoothed as the guard's (never made smaller)."""
+    dz = np.zeros(len(out))
+    for k in frames:
+        dz[k] = max(0.0, min(0.0, solver.lowest_point(sim[k])) - solver.lowest_point(out[k]))
+    if np.any(dz > 1e-6):
+        out[:, 2] += _envelope(dz, GUARD_SMOOTHING) * np.isin(np.arange(len(out)), frames)
 
 
 def _ramp_in(solver: LegSolver, base: np.ndarray, out: np.ndarray, times: np.ndarray,
