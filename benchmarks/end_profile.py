@@ -1,6 +1,6 @@
 """Where does the end treatment add jerk and foot sliding? (issue 12)
 
-    python benchmarks/end_profile.py RUN_DIR [--end inertialize] [--anchor achieved]
+    python benchmarks/end_profile.py RUN_DIR [--end planted|inertialize|linear]
         [--frames] [--transitions a-b,...]
 
 For every transition's best run of an exported run directory (``bench quality`` or ``run``):

@@ -141,3 +141,17 @@ def test_pivot_corner_is_the_front_inner_sole_corner(solver, crouch):
     assert heading_change(np.array([1.0, 0, 0]), np.array([0, 1.0, 0])) == pytest.approx(np.pi / 2)
     np.testing.assert_allclose(yaw_turn(np.array([1.0, 0, 0.3]), np.pi / 2), [0, 1.0, 0.3],
                                atol=1e-12)
+
+
+def test_last_guard_pass_raises_what_is_below_the_ground(solver, crouch):
+    sim = np.tile(crouch, (9, 1))
+    out = sim.copy()
+    out[3:6, 2] -= np.array([0.02, 0.05, 0.03])  # three frames sunk into the ground
+    frames = np.arange(1, 8)
+    et._raise_above(solver, sim, out, frames)
+    for k in range(9):
+        assert solver.lowest_point(out[k]) >= min(0.0, solver.lowest_point(sim[k])) - 1e-9
+    np.testing.assert_array_equal(out[[0, 8]], sim[[0, 8]])  # outside the frames: untouched
+    before = out.copy()
+    et._raise_above(solver, sim, out, frames)  # nothing left to raise: no change
+    np.testing.assert_array_equal(out, before)
