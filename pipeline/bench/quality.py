@@ -42,7 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="run directory (default runs/bench-quality-<sampler>[-quick])")
     parser.add_argument("--transitions", default=None, metavar="A-B,...",
-                        help="only these transitions (names as in the JSON, e.g. stand-crouch)")
+                        help="only these transitions (names as in the JSON, e.g. stand-crouch; "
+                             "default run directory runs/bench-quality-<sampler>-<names>)")
     parser.add_argument("--end", default=None, choices=END_TREATMENTS,
                         help="the exported clips' end treatment (default: the manifest's)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
@@ -85,7 +86,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}")
         return 2
-    out = Path(args.out or f"runs/bench-quality-{args.sampler}{'-quick' if args.quick else ''}")
+    # a subset gets a run directory of its own (a run directory holds one manifest)
+    subset = f"-{'+'.join(t.name for t in manifest.transitions)}" if only else ""
+    out = Path(args.out or f"runs/bench-quality-{args.sampler}{'-quick' if args.quick else ''}"
+               f"{subset}")
     end = args.end or manifest.export_end
     s = manifest.transitions[0].settings
     print(f"bench quality: {len(manifest.transitions)} transitions x {args.seeds} seed(s), "
