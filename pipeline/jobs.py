@@ -58,6 +58,7 @@ class RunJob:
     settings: RunSettings
     previous: str
     sampler_options: tuple[tuple[str, float], ...] = ()
+    warm_from: str = ""  # step 0 of a warm re-tuned chain: the run whose last state it starts from
 
 
 @dataclass(frozen=True)
@@ -112,6 +113,22 @@ def _chain(manifest, tr, schedule: ScheduleDef | None, specs, sampler: str, repe
             previous=previous if chained else "", sampler_options=manifest.sampler_options))
         previous = run_id
     return Chain(chain_id, tuple(runs), chained)
+
+
+def with_warm_start(chain: Chain, source_run_id: str, manifest_seed: int) -> Chain:
+    """``chain`` re-tuned warm: step 0 starts from the sampler state ``source_run_id`` ended
+    with (``pipeline.runner.warmstart``). The start is part of the result, so it is part of the
+    ids: chain id = hash(the cold chain's id, the source run id); run ids and seeds follow."""
+    chain_id = _hash({"chain": chain.chain_id, "warm_from": source_run_id})
+    runs, previous = [], ""
+    for job in chain.runs:
+        run_id = _hash({"chain": chain_id, "step": job.step, "spec": identity(spec_dict(job.spec))})
+        runs.append(dataclasses.replace(
+            job, run_id=run_id, chain_id=chain_id, seed=derive_seed(manifest_seed, run_id),
+            previous=previous if chain.chained else "",
+            warm_from=source_run_id if job.step == 0 else ""))
+        previous = run_id
+    return Chain(chain_id, tuple(runs), chain.chained)
 
 
 def _hash(value) -> str:

@@ -49,14 +49,15 @@ RUNS_SCHEMA = pa.schema(
        ("checkpoint_path", _S), ("started_at", pa.timestamp("us", tz="UTC")),
        ("finished_at", pa.timestamp("us", tz="UTC")), ("wall_s", _F), ("cpu_s", _F),
        ("eval_cpu_s", _F), ("evals_per_s", _F), ("worker", _S), ("cluster_cpus", _I),
-       ("package_version", _S), ("mujoco_version", _S), ("ray_version", _S)])
+       ("package_version", _S), ("mujoco_version", _S), ("ray_version", _S),
+       ("warm_from", _S)])
 # Columns that differ between otherwise identical runs (excluded when comparing stores).
 WALL_COLUMNS = ("started_at", "finished_at", "wall_s", "cpu_s", "eval_cpu_s", "evals_per_s",
                 "worker", "cluster_cpus", "wall_time")
 RUNS_FLUSH_S = 2.0  # deferred rows reach runs.parquet at most this late (s)
 
 STORE_ENTRIES = ("curves", "state", "best", "clips", "report", "runs.parquet",
-                 "manifest.resolved.toml", "versions.json")
+                 "manifest.resolved.toml", "versions.json", "retired.parquet", "library.json")
 
 
 # ---------------------------------------------------------------------------- atomic writes
@@ -123,8 +124,9 @@ class RunStore:
         except (OSError, ValueError, KeyError):
             return None
 
-    def check(self, fingerprint: str, *, force: bool = False) -> bool:
-        """Raise StoreError if the directory holds another manifest's run (unless ``force``).
+    def check(self, fingerprint: str, *, force: bool = False, grow: bool = False) -> bool:
+        """Raise StoreError if the directory holds another manifest's run (unless ``force``,
+        or ``grow``: the caller keeps what is unchanged, ``pipeline.runner.incremental``).
 
         Returns True when the directory holds this manifest's run (a resume). Writes nothing.
         """
@@ -137,7 +139,7 @@ class RunStore:
         old = self.existing_fingerprint()
         if old == fingerprint:
             return True
-        if force:
+        if force or (grow and old):
             return False
         what = "a run of a different manifest (or settings/--scale/version)" if old else \
             "files that are not a run directory"
@@ -145,13 +147,17 @@ class RunStore:
                          "to replace it")
 
     def prepare(self, fingerprint: str, resolved_toml: str, versions: dict[str, Any], *,
-                force: bool = False) -> bool:
-        """Create or reopen the directory; returns True when resuming this manifest's run."""
-        resuming = self.check(fingerprint, force=force)
-        if not resuming and self.root.exists():
+                force: bool = False, grow: bool = False) -> bool:
+        """Create or reopen the directory; returns True when resuming this manifest's run.
+
+        ``grow``: a directory of another manifest's run is reopened with its rows (not
+        cleared); the caller retires the rows the new manifest does not name."""
+        resuming = self.check(fingerprint, force=force, grow=grow)
+        reopen = resuming or (grow and not force and self.existing_fingerprint() is not None)
+        if not reopen and self.root.exists():
             self._clear()
         self.root.mkdir(parents=True, exist_ok=True)
-        if resuming:
+        if reopen:
             self._rows = {r["run_id"]: r for r in _read_runs_table(self.root).to_pylist()}
         meta = {"schema": SCHEMA_VERSION, "fingerprint": fingerprint, **versions}
         atomic_write_bytes(self.root / "manifest.resolved.toml", resolved_toml.encode())
@@ -170,6 +176,12 @@ class RunStore:
     def finished(self) -> dict[str, dict[str, Any]]:
         """run_id -> runs.parquet row of every recorded run (ok or failed)."""
         return dict(self._rows)
+
+    def forget(self, run_ids) -> list[dict[str, Any]]:
+        """Drop these runs' rows (written at the next ``flush``); returns the rows dropped."""
+        dropped = [self._rows.pop(r) for r in list(run_ids) if r in self._rows]
+        self._dirty = self._dirty or bool(dropped)
+        return dropped
 
     def curves_path(self, schedule: str, sampler: str, run_id: str) -> Path:
         return self.root / "curves" / f"schedule={schedule}" / f"sampler={sampler}" / \

@@ -64,15 +64,18 @@ def load_run_dir(run_dir: str | Path) -> RunData:
         raise ReportError(f"{root} is not a run directory (no runs.parquet); run "
                           "`python -m pipeline run MANIFEST --out DIR` first")
     runs = pd.read_parquet(path).sort_values("run_order").reset_index(drop=True)
-    curves, discarded = _read_curves(root)
+    # curves/ also holds the rows of runs an earlier manifest named (retired.parquet)
+    curves, discarded = _read_curves(root, set(runs["run_id"].astype(str)))
     return RunData(root=root, runs=runs, curves=curves, discarded=discarded,
                    versions=_read_json(root / "versions.json"),
                    manifest_text=_read_text(root / "manifest.resolved.toml"),
                    exports=_list_exports(root / "clips"))
 
 
-def _read_curves(root: Path) -> tuple[dict[str, np.ndarray], dict[str, int]]:
-    """run_id -> best_so_far in index order, and discarded-sample counts by status."""
+def _read_curves(root: Path, run_ids: set[str]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """run_id -> best_so_far in index order, and discarded-sample counts by status, of the
+    runs ``run_ids``."""
     folder = root / "curves"
     if not folder.is_dir() or not any(folder.rglob("*.parquet")):
         return {}, {}
@@ -80,7 +83,8 @@ def _read_curves(root: Path) -> tuple[dict[str, np.ndarray], dict[str, int]]:
 
     dataset = ds.dataset(folder, format="parquet", partitioning="hive")
     table = dataset.to_table(columns=["run_id", "index", "best_so_far", "status"])
-    df = table.to_pandas().sort_values(["run_id", "index"], kind="stable")
+    df = table.to_pandas()
+    df = df[df["run_id"].isin(run_ids)].sort_values(["run_id", "index"], kind="stable")
     curves = {str(rid): g["best_so_far"].to_numpy(float) for rid, g in df.groupby("run_id")}
     bad = df.loc[df["status"] != "ok", "status"].value_counts()
     return curves, {str(k): int(v) for k, v in bad.items()}

@@ -264,3 +264,26 @@ def test_a_spec_recorded_before_min_duration_replays_the_old_cut(tmp_path):
 def test_thesis_manifests_keep_the_cut_over_every_frame(case):
     m = load_manifest(manifests_dir() / "thesis" / f"{case}.toml")
     assert {t.settings.min_duration for t in m.transitions} == {0.0}
+
+
+def test_warm_start_default_override_and_identity(tmp_path):
+    m = load(tmp_path, BASE)
+    assert m.transitions[0].warm_start is True
+    off = load(tmp_path, BASE.replace("[defaults]\n", "[defaults]\nwarm_start = false\n"))
+    assert off.transitions[0].warm_start is False
+    on_again = load(tmp_path, BASE.replace("[defaults]\n", "[defaults]\nwarm_start = false\n")
+                    .replace('footsteps = 1', 'footsteps = 1\nwarm_start = true'))
+    assert on_again.transitions[0].warm_start is True
+    ids = [r.run_id for c in expand(m) for r in c.runs]
+    assert [r.run_id for c in expand(off) for r in c.runs] == ids, "not part of run ids"
+    resolved = write(tmp_path, dumps_toml(to_dict(off)), "resolved.toml")
+    assert load_manifest(resolved).transitions[0].warm_start is False
+    assert "warm_start" not in dumps_toml(to_dict(m)), "written only when off"
+    e = error(tmp_path, BASE.replace('footsteps = 1', 'footsteps = 1\nwarm_start = "no"'))
+    assert e.field == "transitions[0].warm_start" and "expected true or false" in str(e)
+
+
+@pytest.mark.parametrize("case", range(1, 7))
+def test_thesis_manifests_rerun_cold(case):
+    m = load_manifest(manifests_dir() / "thesis" / f"case{case}.toml", check_clips=False)
+    assert not any(t.warm_start for t in m.transitions)

@@ -40,15 +40,26 @@ def test_run_bad_manifest_writes_nothing(bad_manifest, tmp_path):
     assert not out.exists()
 
 
-def test_run_refuses_a_directory_of_another_manifest(tmp_path, tiny_manifest, capsys):
+def test_run_refuses_a_run_directory_whose_manifest_was_edited_by_hand(tmp_path, tiny_manifest,
+                                                                      capsys):
     from pipeline.store import RunStore
 
     out = tmp_path / "out"
-    RunStore(out).prepare("another-fingerprint", "", {})
+    RunStore(out).prepare("another-fingerprint", "", {})  # an empty manifest.resolved.toml
     before = sorted(p.name for p in out.iterdir())
     assert main(["run", str(tiny_manifest), "--out", str(out)]) == 2
-    assert "--force" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "manifest.resolved.toml: cannot tell this library's rig" in err and "--force" in err
     assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_run_refuses_a_folder_that_is_not_a_run_directory(tmp_path, tiny_manifest, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert main(["run", str(tiny_manifest), "--out", str(out)]) == 2
+    assert "files that are not a run directory" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
 
 
 def test_unreachable_address_fails_within_seconds(tmp_path, tiny_manifest, capsys):

@@ -1,10 +1,15 @@
 """``python -m pipeline run MANIFEST``: run a manifest on Ray into a run directory.
 
+A run directory of another manifest's run grows: finished runs the manifest still names are
+kept, changed and new ones run (changed transitions may start warm), the others are retired
+(``--prune`` deletes them; ``--force`` discards the whole directory instead).
+
 Exit codes: 0 every run finished (ok, or ``no_transition``: it ran but its best is no better
 than a hard cut, listed in the summary); 1 some run failed (recorded with its reason in
-runs.parquet; the others continued); 2 invalid manifest, run directory of another manifest
-(without --force) or unreachable cluster, with nothing written; 130 interrupted (Ctrl-C): the
-directory is complete up to the last finished run, and the same command resumes it.
+runs.parquet; the others continued); 2 invalid manifest, a directory that is not a run
+directory, of another rig or with a hand-edited library file, or an unreachable cluster, with
+nothing written; 130 interrupted (Ctrl-C): the directory is complete up to the last
+finished run, and the same command resumes it.
 """
 
 from __future__ import annotations
@@ -26,7 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scale", type=float, default=1.0, metavar="F",
                         help="multiply budgets, random samples and repeats by F (rounded, >= 1)")
     parser.add_argument("--force", action="store_true",
-                        help="replace a run directory that holds another manifest's run")
+                        help="discard the run directory's runs and start over (without it, a "
+                             "directory of another manifest's run keeps what is unchanged)")
+    parser.add_argument("--prune", action="store_true",
+                        help="after the run, delete the runs the manifest no longer names "
+                             "(default: kept on disk, left out of report and export)")
     parser.add_argument("--keep-checkpoints", action="store_true",
                         help="keep every chain step's sampler checkpoint (default: the last)")
     parser.add_argument("--no-export", action="store_true", help="skip exporting clips")
@@ -134,10 +143,19 @@ def run(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out) if args.out else default_out(manifest.name, manifest.scale)
     console = Console(stderr=False)
+
+    def tell_plan(delta) -> None:
+        from pipeline.commands.validate import library_lines
+
+        if delta.grows:
+            for line in library_lines(delta, out):
+                console.print(line, markup=False, highlight=False)
+
     with ProgressView(console, verbose=args.verbose) as view:
         summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
                                force=args.force, progress_fn=view.update,
-                               keep_checkpoints=args.keep_checkpoints)
+                               keep_checkpoints=args.keep_checkpoints, prune=args.prune,
+                               plan_fn=tell_plan)
     view.print_summary(summary, out)
     if summary.interrupted:
         console.print(f"interrupted: re-run the same command to resume {out}")

@@ -1,8 +1,10 @@
 """``python -m pipeline validate MANIFEST``: check a manifest and print what it would run.
 
 Prints the transitions, chains, runs and total evaluations, and a CPU-time estimate from a
-one-second calibration of the first transition's evaluations. Exit 0 when valid; an invalid
-manifest prints the error (file, key path, what was expected) and exits 2.
+one-second calibration of the first transition's evaluations. With ``--out DIR`` (a run
+directory) also what a run into DIR would keep, re-run, add, retire and warm start
+(``pipeline.runner.incremental``). Exit 0 when valid; an invalid manifest (or a DIR that cannot
+take it: another rig, a hand-edited file) prints the error and exits 2.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="workers to estimate the wall time for (default: all cores)")
     parser.add_argument("--no-calibrate", action="store_true",
                         help="skip the one-second timing (no CPU estimate)")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="a run directory: say what a run into it would keep, re-run, add "
+                             "and retire")
 
 
 def format_duration(seconds: float) -> str:
@@ -55,6 +60,40 @@ def _print_manifest(manifest, chains) -> int:
     return s.evaluations
 
 
+def library_lines(delta, out) -> list[str]:
+    """What a run into ``out`` does (``pipeline.runner.incremental.Delta``), as lines."""
+    prev = delta.previous
+    if prev is None or prev.fingerprint is None:
+        return [f"library      {out}: a new run directory"]
+    n_run = len(delta.resumed) + len(delta.changed) + len(delta.added)
+    if not delta.grows:
+        return [f"library      {out}: this manifest's run; {len(delta.kept)} run(s) finished, "
+                f"{n_run} to run (a resume)"]
+    restored = f" ({len(delta.restored)} restored from retired)" if delta.restored else ""
+    lines = [f"library      {out}: {len(delta.kept)} run(s) kept{restored}, "
+             f"{len(delta.resumed)} resumed, {len(delta.changed)} changed, "
+             f"{len(delta.added)} added, {len(delta.retired)} retired"]
+    for label, ids in (("changed", delta.changed), ("added", delta.added),
+                       ("resumed", delta.resumed)):
+        if ids:
+            lines.append(f"  {label:<10} " + ", ".join(delta.transitions(ids))
+                         + f" ({len(ids)} run(s))")
+    if delta.retired:
+        gone = dict.fromkeys(str(prev.rows[r]["transition"]) for r in delta.retired)
+        lines.append(f"  retired    {', '.join(gone)} ({len(delta.retired)} run(s); kept on "
+                     "disk, left out of report and export; run --prune deletes them)")
+    for chain_id, start in delta.warm.items():
+        job = next(c for c in delta.chains if c.chain_id == chain_id).runs[0]
+        lines.append(f"  warm       {job.transition} {job.schedule}/{job.sampler} #{job.repeat} "
+                     f"<- run {start.source_run_id} step {start.source_step} "
+                     f"({'; '.join(start.changes)})")
+    for cold_id, why in delta.cold.items():
+        job = next(c for c in delta.chains if c.chain_id == cold_id).runs[0]
+        lines.append(f"  cold       {job.transition} {job.schedule}/{job.sampler} #{job.repeat}: "
+                     f"{why}")
+    return lines
+
+
 def _print_estimate(chains, evaluations: int, workers: int) -> None:
     from pipeline.errors import PipelineError
     from pipeline.runner.calibrate import calibrate
@@ -74,6 +113,26 @@ def _print_estimate(chains, evaluations: int, workers: int) -> None:
           f"on {workers} worker(s)")
 
 
+def _print_library(manifest, chains, out: str) -> int:
+    """Print what a run into ``out`` would do; returns the evaluations it would make."""
+    import pipeline
+    from pipeline.manifest import fingerprint
+    from pipeline.runner.incremental import load_warm_states, plan_library
+    from pipeline.store import RunStore
+
+    fp = fingerprint(manifest, pipeline.__version__)
+    RunStore(out).check(fp, grow=True)  # StoreError: files that are not a run directory
+    delta = plan_library(out, manifest, chains, fp)
+    load_warm_states(out, delta)  # StoreError: a warm start's state is missing or foreign
+    for line in library_lines(delta, out):
+        print(line)
+    todo = {*delta.resumed, *delta.changed, *delta.added}
+    evaluations = sum(j.settings.samples for c in delta.chains for j in c.runs
+                      if j.run_id in todo)
+    print(f"to run       {len(todo)} run(s), {evaluations:,} evaluations")
+    return evaluations
+
+
 def run(args: argparse.Namespace) -> int:
     from pipeline.jobs import expand
     from pipeline.manifest import load_manifest
@@ -81,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
     manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2 (cli)
     chains = expand(manifest)
     evaluations = _print_manifest(manifest, chains)
+    if args.out:
+        evaluations = _print_library(manifest, chains, args.out)
     if not args.no_calibrate:
         _print_estimate(chains, evaluations, args.workers or os.cpu_count() or 1)
     print("valid")

@@ -68,6 +68,9 @@ class TransitionDef:
 
     root_offset: (forward, left) metres in the source's heading frame; heading: degrees.
     allow_same: the manifest's reason for a transition from a state to itself ("" = not allowed).
+    warm_start: a re-run of this transition with changed goals, into a run directory that holds
+    an earlier run of it with a chained sampler, starts from that run's last sampler state
+    (``pipeline.runner.warmstart``); not part of any run's identity.
     """
 
     name: str
@@ -77,6 +80,7 @@ class TransitionDef:
     heading: float
     settings: RunSettings
     allow_same: str = ""
+    warm_start: bool = True
 
 
 @dataclass(frozen=True)

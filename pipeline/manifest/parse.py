@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 from pipeline.errors import ConfigError, ManifestError, suggest
@@ -26,10 +27,10 @@ TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "state
             "transitions", "environment", "schedules", "sampler", "pipeline", "export")
 SETTINGS_KEYS = ("samples", "random_samples", "batch_size", "control_points", "sigma",
                  "velocity_window", "head_penalty", "chest_penalty", "min_duration")
-DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats")
+DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats", "warm_start")
 GOAL_KEYS = ("root_offset", "footsteps", "heading")
-PAIR_KEYS = ("from", "to", "name", "allow_same") + GOAL_KEYS + SETTINGS_KEYS
-ALL_PAIRS_KEYS = ("pairs", "states") + GOAL_KEYS + SETTINGS_KEYS
+PAIR_KEYS = ("from", "to", "name", "allow_same", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
+ALL_PAIRS_KEYS = ("pairs", "states", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
 SCHEDULE_KEYS = ("name", "vary", "values", "samplers", "repeats", "transitions")
 
 
@@ -55,8 +56,9 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
     defaults = top.table("defaults", {})
     defaults.finish(DEFAULTS_KEYS)
     base_settings = _parse_settings(defaults, RunSettings())
+    warm = defaults.boolean("warm_start", True)
     states = _parse_states(top.table("states"), base)
-    transitions = _parse_transitions(top, states, base_settings, footstep)
+    transitions = _parse_transitions(top, states, base_settings, footstep, warm)
     schedules = _parse_schedules(top, transitions)
     return Manifest(
         name=top.name("name"),
@@ -161,13 +163,14 @@ def _parse_bone_map(st: Table) -> tuple[tuple[str, str], ...]:
 
 
 def _parse_transitions(top: Table, states: dict[str, StateDef], base: RunSettings,
-                       footstep: float) -> tuple[TransitionDef, ...]:
+                       footstep: float, warm: bool = True) -> tuple[TransitionDef, ...]:
     tables = top.tables("transitions")
     if not tables:
         raise top.error("expected at least one [[transitions]] entry", "transitions")
     out: dict[str, TransitionDef] = {}
     for t in (t for t in tables if not t.has("pairs")):  # explicit pairs first ...
-        tr = _one_pair(t, states, base, footstep)
+        tr = replace(_one_pair(t, states, base, footstep),
+                     warm_start=t.boolean("warm_start", warm))
         if tr.name in out:
             raise t.error(f"transition {tr.name!r} is defined twice (give one a name = ...)")
         out[tr.name] = tr
@@ -175,7 +178,7 @@ def _parse_transitions(top: Table, states: dict[str, StateDef], base: RunSetting
     for t in (t for t in tables if t.has("pairs")):  # ... then "all" fills in the rest
         for tr in _all_pairs(t, states, base, footstep):
             if (tr.source, tr.target) not in explicit and tr.name not in out:
-                out[tr.name] = tr
+                out[tr.name] = replace(tr, warm_start=t.boolean("warm_start", warm))
     return tuple(out.values())
 
 

@@ -36,6 +36,8 @@ def _transition_dict(t: TransitionDef) -> dict[str, Any]:
                          "root_offset": list(t.root_offset), "heading": t.heading}
     if t.allow_same:
         d["allow_same"] = t.allow_same
+    if not t.warm_start:  # written only when off, so older resolved manifests read the same
+        d["warm_start"] = False
     d.update(settings_dict(t.settings))
     return d
 

@@ -1,9 +1,10 @@
 """Ray execution of a manifest: chains of dependent tasks, resume, progress (DESIGN §10).
 
 ``run_manifest(manifest, out_dir, ...)`` is the whole pipeline run: check the run directory
-(refusing another manifest's run unless ``force``), connect to Ray (embedded on loopback, or
-``address``), write ``manifest.resolved.toml`` and ``versions.json``, then run every unfinished
-run and record it. Progress goes to ``progress_fn``; nothing here prints.
+(a directory of another manifest's run grows incrementally, ``runner.incremental``; ``force``
+discards it), connect to Ray (embedded on loopback, or ``address``), write
+``manifest.resolved.toml`` and ``versions.json``, then run every unfinished run and record it.
+Progress goes to ``progress_fn``; nothing here prints.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import importlib
 import platform
 from pathlib import Path
+from typing import Callable
 
 import pipeline
 from pipeline.jobs import expand
@@ -46,25 +48,42 @@ def resolved_text(manifest: Manifest, fp: str) -> str:
 def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None = None,
                  workers: int | None = None, force: bool = False,
                  progress_fn: ProgressFn | None = None, factory: str = DEFAULT_FACTORY,
-                 keep_checkpoints: bool = False):
+                 keep_checkpoints: bool = False, prune: bool = False,
+                 plan_fn: Callable | None = None):
     """Run ``manifest`` into ``out_dir``; returns a ``RunSummary``.
 
-    Raises StoreError (another manifest's run in ``out_dir``) or ClusterError (Ray unreachable)
-    before writing anything.
+    A directory of another manifest's run is a library that grows (``runner.incremental``):
+    finished runs the manifest still names are kept, changed transitions may start warm
+    (``runner.warmstart``), runs it no longer names are retired (deleted after the run with
+    ``prune``); ``force`` discards the directory instead. ``plan_fn(delta)`` is told what will
+    be kept, run and retired before anything runs. Raises StoreError (files that are not a run
+    directory, another rig, an unreadable library file or warm-start state) or ClusterError
+    (Ray unreachable) before writing anything.
     """
     from pipeline.runner.cluster import ray_session
+    from pipeline.runner.incremental import (
+        apply_library, load_warm_states, plan_library, prune_library,
+    )
 
     fp = fingerprint(manifest, pipeline.__version__)
     store = RunStore(out_dir)
-    store.check(fp, force=force)
-    chains = expand(manifest)
+    store.check(fp, force=force, grow=True)
+    delta = plan_library(out_dir, manifest, expand(manifest), fp, force=force)
+    warm = load_warm_states(out_dir, delta)
+    if plan_fn is not None:
+        plan_fn(delta)
     with ray_session(address, workers) as cpus:
         from pipeline.runner.driver import run_chains
 
         store.prepare(fp, resolved_text(manifest, fp),
-                      {"manifest": manifest.name, **versions()}, force=force)
-        return run_chains(chains, store, cluster_cpus=cpus, factory=factory,
-                          progress_fn=progress_fn, keep_checkpoints=keep_checkpoints)
+                      {"manifest": manifest.name, **versions()}, force=force, grow=True)
+        apply_library(store, delta)
+        summary = run_chains(list(delta.chains), store, cluster_cpus=cpus, factory=factory,
+                             progress_fn=progress_fn, keep_checkpoints=keep_checkpoints,
+                             warm_states=warm)
+        if prune and not summary.interrupted:
+            prune_library(store, delta)
+        return summary
 
 
 def __getattr__(name: str):

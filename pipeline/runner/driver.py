@@ -122,11 +122,13 @@ def _describe(job: RunJob, out: RunOutcome) -> str:
 
 def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                factory: str = DEFAULT_FACTORY, progress_fn: ProgressFn | None = None,
-               keep_checkpoints: bool = False) -> RunSummary:
-    """Run every unfinished run of ``chains`` on the connected Ray cluster into ``store``."""
+               keep_checkpoints: bool = False,
+               warm_states: dict[str, dict] | None = None) -> RunSummary:
+    """Run every unfinished run of ``chains`` on the connected Ray cluster into ``store``
+    (``warm_states``: see ``plan.plan``)."""
     t0 = time.perf_counter()
     all_runs = [r for c in chains for r in c.runs]
-    items = plan(chains, store.finished(), store.read_checkpoint)
+    items = plan(chains, store.finished(), store.read_checkpoint, warm_states=warm_states)
     todo = {it.job.run_id for it in items}
     summary = RunSummary(len(all_runs), runs_skipped=len(all_runs) - len(items))
     tracker = ProgressTracker(len(all_runs), sum(r.settings.samples for r in all_runs),

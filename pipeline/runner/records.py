@@ -51,7 +51,7 @@ def job_row(job: RunJob) -> dict[str, Any]:
         "sigma_P": sg.P, "sigma_R": sg.R, "sigma_V": sg.V, "sigma_J": sg.J, "sigma_D": sg.D,
         "root_forward": s.root_offset[0], "root_left": s.root_offset[1], "heading": s.heading,
         "source_clip": s.source.clip, "source_at": s.source.at, "target_clip": s.target.clip,
-        "target_at": s.target.at, "spec_json": spec_to_json(s),
+        "target_at": s.target.at, "spec_json": spec_to_json(s), "warm_from": job.warm_from,
     }
 
 

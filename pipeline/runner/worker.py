@@ -73,7 +73,8 @@ def problem_for(spec, factory: str = DEFAULT_FACTORY):
 
 
 def make_job_sampler(job: RunJob, dim: int, prev_state: dict | None):
-    """A fresh sampler for the job, or the previous step's sampler reloaded from its state."""
+    """A fresh sampler for the job, the previous step's sampler reloaded from its state, or
+    (a warm re-tuned run, ``job.warm_from``) the source run's sampler with the job's config."""
     from pipeline.samplers import SamplerConfig, load_sampler, make_sampler
 
     if job.previous:
@@ -83,6 +84,12 @@ def make_job_sampler(job: RunJob, dim: int, prev_state: dict | None):
     config = SamplerConfig.from_dict({**dict(job.sampler_options),
                                       "n_random": job.settings.random_samples,
                                       "batch_size": job.settings.batch_size})
+    if job.warm_from:
+        from pipeline.samplers.warm import warm_sampler
+
+        if prev_state is None:
+            raise RuntimeError(f"the sampler state of run {job.warm_from} (warm start) is missing")
+        return warm_sampler(prev_state, name=job.sampler, dim=dim, config=config)
     return make_sampler(job.sampler, dim, seed=job.seed, config=config)
 
 
