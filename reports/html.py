@@ -67,6 +67,11 @@ td.num,th.num{text-align:right}
 table.versions-table,table.status-table{width:auto;min-width:420px}
 tr.group td{border-top:2px solid var(--line)}
 td .unit{color:var(--muted);font-size:12px}
+.scroll{overflow-x:auto}
+table.variants-table{width:auto}
+table.variants-table th{text-transform:none;letter-spacing:0;font-size:13.5px}
+table.variants-table td.key{color:var(--accent);font-weight:600}
+table.variants-table img{display:block;border-radius:8px;border:1px solid var(--line)}
 .better{color:var(--good);font-weight:700}
 .worse{color:var(--ink)}
 .muted{color:var(--muted)}

@@ -50,9 +50,10 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
     say("fitness curves and tables", 0.1)
     samplers_html = _sampler_sections(data, None if raw else smoothing)
     views, renderer_name, note = _transitions(data, renderer, say)
+    variants_html = _variants(data, renderer, say)
     say("writing the page", 0.95)
     text = _document(data, samplers_html, views, renderer_name, note,
-                     smoothing=None if raw else smoothing)
+                     smoothing=None if raw else smoothing, variants_html=variants_html)
     out = Path(run_dir) / "report" / "index.html"
     from pipeline.store import atomic_write_bytes
 
@@ -138,6 +139,18 @@ def _transitions(data: RunData, mode: str, say: ProgressFn
     return views, _renderer_label(rendered.renderer), rendered.note
 
 
+def _variants(data: RunData, mode: str, say: ProgressFn) -> str:
+    """The variants part (``reports.variants``): "" unless ``export --variants`` ran."""
+    from reports import variants
+
+    found = variants.load_variants(data)
+    if not found:
+        return ""
+    say("rendering the variants", 0.9)
+    variants.render(found, data.root, mode)
+    return variants.section(found)
+
+
 def _files(data: RunData, name: str) -> list[tuple[str, str]]:
     files = data.exports.get(name, [])
     label = {".glb": "GLB", ".bvh": "BVH", ".json": "JSON metadata", ".gltf": "glTF"}
@@ -221,7 +234,7 @@ def _header(data: RunData, h, n_transitions: int) -> str:
 
 
 def _document(data: RunData, samplers_html: str, views: list, renderer: str, note: str, *,
-              smoothing: int | None) -> str:
+              smoothing: int | None, variants_html: str = "") -> str:
     h = health_of(data)
     render_note = (f'<div class="note">Pictures are a matplotlib skeleton drawing because '
                    f'MuJoCo\'s offscreen renderer was unavailable ({esc(note)}).</div>'
@@ -231,7 +244,11 @@ def _document(data: RunData, samplers_html: str, views: list, renderer: str, not
             f"would otherwise ship. Pictures: {esc(renderer)}.</p>{render_note}"
             + sections.overview_table(views)
             + "".join(sections.transition_card(v) for v in views) + "</section>"
-            '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
+            + (f'<section class="part" id="variants"><h2>Variants</h2><p class="sub">The best '
+               f"clip of every schedule step (<code>export --variants</code>), side by side with "
+               f"its metrics: pick one by looking.</p>{variants_html}</section>"
+               if variants_html else "")
+            + '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
             f"{_samplers_intro(smoothing)}</p>{samplers_html}</section>"
             '<section class="part" id="health"><h2>Run health</h2>'
             f"{sections.health_section(h, data.manifest_text, renderer)}</section>")
@@ -240,7 +257,8 @@ def _document(data: RunData, samplers_html: str, views: list, renderer: str, not
     footer = (f"Generated {stamp} by transition-pipeline "
               f"{esc(data.versions.get('package', '?'))} from <code>{esc(data.root.name)}"
               f"</code> · curves {curves_mode} · pictures: {esc(renderer)}.")
-    nav = [("transitions", "Transitions"), ("samplers", "Sampler comparison"),
-           ("health", "Run health")]
+    nav = [("transitions", "Transitions")] + ([("variants", "Variants")] if variants_html
+                                              else []) + \
+        [("samplers", "Sampler comparison"), ("health", "Run health")]
     return page(f"{data.name} · transition report", _header(data, h, len(views)), nav, body,
                 footer)

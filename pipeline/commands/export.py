@@ -1,11 +1,13 @@
 """``python -m pipeline export RUN_DIR``: (re-)export a run directory's best clips.
 
 Writes ``RUN_DIR/clips/<transition>/`` with ``transition.glb``/``.bvh``, the stitched
-``preview.glb``/``.bvh`` and ``transition.json`` (see ``pipeline.export``). ``--validate`` also
+``preview.glb``/``.bvh`` and ``transition.json`` (see ``pipeline.export``); with ``--variants``
+also the best clip of every schedule step, ``clips/<transition>/variants/<vary>=<value>.glb``
+and its sidecar (``pipeline.export.variants``). ``--validate`` also
 runs the Khronos glTF-Validator on every GLB written (needs ``npm ci --prefix
 tools/gltf-validator``). Exit codes: 0 exported (and valid); 1 nothing to export, or a file
-failed validation, or a transition was skipped (no ok run, or its export failed); 2 not a
-run directory or bad arguments.
+failed validation, or a transition (or variant) was skipped (no ok run, or its export failed);
+2 not a run directory or bad arguments.
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "[export] end, inertialize unless it says linear)")
     parser.add_argument("--validate", action="store_true",
                         help="run the Khronos glTF-Validator on the GLB files written")
+    parser.add_argument("--variants", action="store_true",
+                        help="also write the best clip of every schedule step to "
+                             "clips/<transition>/variants/<vary>=<value>.glb (+ sidecar)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,14 +50,33 @@ def run(args: argparse.Namespace) -> int:
     if not summary.exported:
         print(f"nothing to export in {args.run_dir}")
         return 1
+    variants, variants_skipped = _variants(args, progress) if args.variants else ([], [])
     if args.validate:
         from pipeline.export.validate import check_gltf
 
         glbs = [p for item in summary.exported for p in item.files.values() if p.suffix == ".glb"]
+        glbs += [p for item in variants for p in item.files.values() if p.suffix == ".glb"]
         try:
             check_gltf(glbs)
         except ValidationError as exc:
             print(f"validation failed: {exc}")
             return 1
         print(f"glTF-Validator: {len(glbs)} file(s), 0 errors, 0 warnings")
-    return 1 if summary.skipped else 0
+    return 1 if summary.skipped or variants_skipped else 0
+
+
+def _variants(args: argparse.Namespace, progress) -> tuple[list, list]:
+    """Write and list the variants (``pipeline.export.variants``): (exported, skipped)."""
+    from pipeline.export.variants import export_variants
+
+    formats = [f for f in args.format.split(",") if f.strip()]
+    result = export_variants(args.run_dir, formats=formats, fps=args.fps,
+                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress)
+    for transition, name, reason in result.skipped:
+        print(f"skipped variant {transition} {name}: {reason}")
+    for item in result.exported:
+        print(f"{item.transition} variant {item.name}: fitness {item.fitness:.4g} "
+              f"(run {item.run_id}) -> {item.files['variant.json'].parent}")
+    if not result.exported and not result.skipped:
+        print("no variants: no transition has schedule steps with an ok run")
+    return result.exported, result.skipped
