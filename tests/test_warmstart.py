@@ -237,3 +237,16 @@ def test_a_warm_start_from_a_run_of_another_rig_is_one_clear_error(ray_embedded,
                                          "'humanoid30'"):
         run_manifest(_write(tmp_path, "b", sigma_j=65), out)
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before, "nothing written"
+
+
+def test_a_warm_chain_stays_kept_after_its_source_is_pruned(retuned, tmp_path):
+    tmp, _, warm = retuned
+    out = tmp_path / "pruned"
+    shutil.copytree(warm, out)
+    b = _write(tmp, "b", sigma_j=65, repeats=2)
+    before = load_runs(out)
+    assert run_manifest(b, out, prune=True).runs_done == 0
+    assert pq.read_table(out / "retired.parquet").num_rows == 0, "the sources are gone"
+    again = run_manifest(b, out)
+    assert again.runs_done == 0, "the warm chains are still this manifest's runs"
+    pd.testing.assert_frame_equal(load_runs(out), before)

@@ -84,6 +84,8 @@ def library_lines(delta, out) -> list[str]:
                      "disk, left out of report and export; run --prune deletes them)")
     for chain_id, start in delta.warm.items():
         job = next(c for c in delta.chains if c.chain_id == chain_id).runs[0]
+        if start.source_step < 0:  # ran warm before: kept or resumed, nothing new to say
+            continue
         lines.append(f"  warm       {job.transition} {job.schedule}/{job.sampler} #{job.repeat} "
                      f"<- run {start.source_run_id} step {start.source_step} "
                      f"({'; '.join(start.changes)})")

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.errors import StoreError
-from pipeline.jobs import Chain, spec_dict, spec_from_json
+from pipeline.jobs import Chain, spec_dict, spec_from_json, with_warm_start
 from pipeline.manifest.model import CHAINED_SAMPLERS, Manifest
 from pipeline.manifest.resolved import identity
 from pipeline.motion.verdict import COMPLETED
@@ -41,7 +41,8 @@ GOAL_FIELDS = ("sigmas", "root_offset", "heading", "head_penalty", "chest_penalt
 class WarmStart:
     """A new chain's start: the cold chain id it replaces, the run whose last state it
     continues (its chain, step and checkpoint file, relative to the run directory), the
-    sampler and D of that state, and what changed ("sigmas.J 200 -> 65", ...)."""
+    sampler and D of that state, and what changed ("sigmas.J 200 -> 65", ...). A warm chain
+    that ran here before has only the first two and the sampler (step -1)."""
 
     cold_chain_id: str
     source_run_id: str
@@ -85,6 +86,10 @@ def choose(chains: list[Chain], manifest: Manifest, rows: dict[str, dict],
             continue
         if not manifest.transition(job.transition).warm_start:
             continue
+        done = _recorded_chain(chain, recorded.get(chain.chain_id), every, manifest.seed)
+        if done is not None:  # ran warm here before: the same chain, whatever its source's fate
+            starts[chain.chain_id] = done
+            continue
         source = _recorded_source(recorded.get(chain.chain_id), every, root) or \
             _latest_state(by_key.get(_job_key(chain), {}), root)
         if source is None:
@@ -95,6 +100,18 @@ def choose(chains: list[Chain], manifest: Manifest, rows: dict[str, dict],
         else:
             starts[chain.chain_id] = start
     return starts, cold
+
+
+def _recorded_chain(chain: Chain, run_id: str | None, every: dict[str, dict], seed: int
+                    ) -> WarmStart | None:
+    """The warm start recorded for ``chain`` when the warm chain's first step finished here
+    (its source may be pruned since: the chain needs no state any more)."""
+    if not run_id:
+        return None
+    first = with_warm_start(chain, run_id, seed).runs[0].run_id
+    if every.get(first, {}).get("status") not in COMPLETED:
+        return None
+    return WarmStart(chain.chain_id, run_id, "", -1, "", chain.runs[0].sampler, 0, ())
 
 
 def _recorded_source(run_id: str | None, every: dict[str, dict], root: Path) -> dict | None:
