@@ -15,6 +15,7 @@ BENCHMARKS: dict[str, str] = {
     "scaling": "pipeline evaluations/s with 1 and 2 Ray workers",
     "optimizer": "the samplers on the real physics: best fitness by budget, per transition",
     "quality": "exported clips vs the crossfade on the shipping targets (DESIGN §14)",
+    "retune": "warm vs cold re-runs of an edited stand -> crouch (sigma_J, footsteps)",
 }
 
 
