@@ -81,6 +81,7 @@ class Motion:
     source frames before the leave time and (placed) target frames after the enter time.
     kin: per clip ("physics", "crossfade"); metrics: also "unblended" (the simulated motion
     before the end treatment); end: the end treatment used; heading: the start heading (rad).
+    fall: why the simulation falls before the cut (``pipeline.motion.falls``), "" if it does not.
     """
 
     rig: object
@@ -96,6 +97,7 @@ class Motion:
     end: str = ""
     kin: dict[str, ClipKinematics] = field(default_factory=dict)
     metrics: dict[str, ClipMetrics] = field(default_factory=dict)
+    fall: str = ""  # why the simulated clip falls (pipeline.motion.falls), "" if it does not
 
     @property
     def duration(self) -> float:
@@ -141,8 +143,12 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     before = np.array([sample_clamped(src, spec.source.at - k / fps) for k in range(c, 0, -1)])
     after = place.apply(np.array([sample_clamped(tgt, spec.target.at + k / fps)
                                   for k in range(1, c + 1)]))
+    from pipeline.motion.falls import rollout_fall
+
     m = Motion(problem.rig, spec, fps, np.asarray(clip.qpos), cross, unblended, before, after,
                heading(problem.start.qpos), float(result.t_max if result.ok else 0.0), end=end)
+    fall = rollout_fall(problem, rollout, result.i_max if result.ok else 0)
+    m.fall = fall.reason if fall.fell else ""
     enter = place.apply(tgt.sample(spec.target.at))
     _measure(m, goal_q, src.sample(spec.source.at), enter)
     return m

@@ -4,6 +4,7 @@ pipeline on an embedded Ray, tiny budgets."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import pyarrow.parquet as pq
@@ -15,6 +16,7 @@ from pipeline.export import export_run
 from pipeline.jobs import all_runs, expand
 from pipeline.manifest import load_manifest
 from pipeline.runner import run_manifest
+from pipeline.store import WALL_COLUMNS
 
 GRAPH = """
 name = "graph"
@@ -178,8 +180,9 @@ def test_a_changed_rig_is_refused_and_nothing_is_written(tmp_path, ray_embedded)
     a = load_manifest(_manifest(tmp_path, "a", PAIR.format(rig="", sigma="", second="")))
     run_manifest(a, out)
     before = _snapshot(out)
-    other = load_manifest(_manifest(tmp_path, "r", PAIR.format(
-        rig='rig = "humanoid31"', sigma="", second="")), check_clips=False)
+    # one rig ships, and a manifest's clips must be of its rig: the other rig's manifest as
+    # it would load
+    other = dataclasses.replace(a, rig="humanoid31", name="r")
     with pytest.raises(StoreError, match="rig 'humanoid30'.*'humanoid31'.*different library"):
         run_manifest(other, out)
     assert _snapshot(out) == before
@@ -233,3 +236,49 @@ def test_an_unchanged_manifest_is_a_resume_as_before(ray_embedded, tmp_path, cap
     assert "this manifest's run; 1 run(s) finished, 0 to run" in capsys.readouterr().out
     assert run_manifest(load_manifest(path), out).runs_skipped == 1
     assert os.stat(out / "runs.parquet").st_mtime_ns == mtime, "nothing to rewrite"
+
+
+def test_check_understands_a_growing_library_and_its_prune(ray_embedded, tmp_path, capsys):
+    out = tmp_path / "run"
+    a = load_manifest(_manifest(tmp_path, "a", PAIR.format(rig="", sigma="", second=SECOND)))
+    b = load_manifest(_manifest(tmp_path, "b", PAIR.format(rig="", sigma="sigma = { J = 65 }",
+                                                           second="")))
+    run_manifest(a, out)
+    run_manifest(b, out)  # A's two runs retired, B's one run current
+    assert main(["check", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "checked 3 finished run(s)" in text and "no damage" in text
+    assert "not recorded" not in text, "a retired run's curves are recorded (retired.parquet)"
+    gone = next(r for r in pq.read_table(out / "retired.parquet").to_pylist()
+                if r["transition"] == "crouch-stand")
+    (out / gone["best_path"]).write_bytes(b"damaged")
+    assert main(["check", str(out)]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert any(f"retired run {gone['run_id']}: `run --prune` deletes it" in ln for ln in lines)
+    assert lines[-1].endswith(f"--out {out} --prune"), lines[-1]
+    # a retired run's damage is no reason to re-run anything; --prune deletes it
+    summary = run_manifest(b, out, prune=True)
+    assert (summary.runs_done, summary.runs_failed) == (0, 0)
+    assert main(["check", str(out)]) == 0
+    assert "checked 1 finished run(s)" in capsys.readouterr().out
+
+
+def test_a_grown_library_verifies_the_runs_it_keeps(ray_embedded, tmp_path):
+    out = tmp_path / "run"
+    a = load_manifest(_manifest(tmp_path, "a", PAIR.format(rig="", sigma="", second=SECOND)))
+    run_manifest(a, out)
+    rows = _rows(out)
+    kept = next(r for r in rows.values() if r["transition"] == "stand-crouch")
+    part = next(out.glob(f"curves/**/part-{kept['run_id']}.parquet"))
+    part.write_bytes(part.read_bytes()[:100])
+    # crouch-stand re-tuned; stand-crouch would be kept, but its curves are damaged
+    b = load_manifest(_manifest(tmp_path, "b", PAIR.format(
+        rig="", sigma="", second=SECOND + "sigma = { J = 65 }\n")))
+    notes = []
+    summary = run_manifest(b, out, notify=notes.append)
+    assert summary.runs_done == 2, "the damaged kept run and the changed one"
+    assert any(f"run {kept['run_id']} runs again" in n for n in notes), notes
+    again = _rows(out)[kept["run_id"]]
+    same = {k for k in kept if k not in WALL_COLUMNS}
+    assert {k: again[k] for k in same} == {k: kept[k] for k in same}, "repaired as it was"
+    assert main(["check", str(out)]) == 0

@@ -19,7 +19,7 @@ from pipeline.runner import run_manifest
 from pipeline.samplers import SamplerConfig, make_sampler, optimize
 from pipeline.samplers.landscapes import landscape_schedule
 from pipeline.samplers.warm import warm_sampler
-from pipeline.store import WALL_COLUMNS, load_curves, load_runs
+from pipeline.store import WALL_COLUMNS, file_digest, load_curves, load_runs
 
 RETUNE = """
 name = "retune"
@@ -42,6 +42,17 @@ from = "stand"
 to = "crouch"
 footsteps = 1
 sigma = {{ J = {sigma_j} }}
+"""
+
+
+SCHEDULE = """
+[[schedules]]
+name = "jerk"
+vary = "sigma.J"
+values = [200, 100]
+samplers = ["sequential"]
+repeats = 3
+transitions = ["stand-crouch"]
 """
 
 
@@ -211,8 +222,13 @@ def test_a_warm_start_from_a_state_of_another_dimension_is_one_clear_error(ray_e
     foreign.begin_run(np.full(34, 0.5))
     arrays = foreign.state_arrays()
     np.savez(out / row.checkpoint_path, **arrays)
-    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     b = _write(tmp_path, "b", sigma_j=65)
+    with pytest.raises(StoreError, match=r"step-0\.npz: the sampler state run .* cannot be read "
+                                         r"\(ValueError: its size or CRC-32 differs"):
+        run_manifest(b, out)  # the size and CRC-32 runs.parquet recorded give it away
+    # a thorough hand edit: the recorded size and CRC-32 made to match the foreign state
+    _set_digest(out, row.run_id, file_digest(out / row.checkpoint_path))
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     with pytest.raises(StoreError, match=r"step-0\.npz: a state of sampler 'sequential' with "
                                          r"D = 34.*D = 68"):
         run_manifest(b, out)
@@ -220,6 +236,18 @@ def test_a_warm_start_from_a_state_of_another_dimension_is_one_clear_error(ray_e
                  "--no-calibrate"]) == 2
     assert "D = 34" in capsys.readouterr().err
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before, "nothing written"
+
+
+def _set_digest(out, run_id: str, digest: tuple[int, int]) -> None:
+    import pyarrow as pa
+
+    from pipeline.store import RUNS_SCHEMA
+
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    for r in rows:
+        if r["run_id"] == run_id:
+            r["checkpoint_bytes"], r["checkpoint_crc32"] = digest
+    pq.write_table(pa.Table.from_pylist(rows, schema=RUNS_SCHEMA), out / "runs.parquet")
 
 
 def test_a_warm_start_from_a_run_of_another_rig_is_one_clear_error(ray_embedded, tmp_path):
@@ -250,3 +278,33 @@ def test_a_warm_chain_stays_kept_after_its_source_is_pruned(retuned, tmp_path):
     again = run_manifest(b, out)
     assert again.runs_done == 0, "the warm chains are still this manifest's runs"
     pd.testing.assert_frame_equal(load_runs(out), before)
+
+
+def test_the_lazy_scheduler_hands_the_warm_state_to_step_0_of_warm_chains(ray_embedded,
+                                                                         tmp_path):
+    """Three 2-step chains on 2 CPUs (the driver holds runs back and submits successors),
+    re-tuned (footsteps 1 -> 2): each new chain's step 0 starts from the state its earlier
+    chain's last step ended with, through the real driver."""
+    def scheduled(name: str, footsteps: int):
+        path = tmp_path / f"{name}.toml"
+        text = RETUNE.format(sigma_j=200, sampler="sequential", repeats=1, warm="", k=2)
+        path.write_text(text.replace("footsteps = 1", f"footsteps = {footsteps}") + SCHEDULE)
+        return load_manifest(path)
+
+    out = tmp_path / "run"
+    assert run_manifest(scheduled("a", 1), out).runs_done == 6
+    old = load_runs(out)
+    summary = run_manifest(scheduled("b", 2), out)
+    assert (summary.runs_done, summary.runs_failed) == (6, 0)
+    assert summary.max_in_flight <= ray_embedded + 1, "submitted lazily"
+    new = load_runs(out)
+    first, second = new[new.step == 0], new[new.step == 1]
+    sources = old[old.step == 1].sort_values("repeat").run_id
+    assert list(first.sort_values("repeat").warm_from) == list(sources)
+    assert (second.warm_from == "").all()
+    assert set(second.previous_run_id) == set(first.run_id), "step 1 continues step 0"
+    def reevaluated(runs, run_ids):
+        curves = load_curves(runs, run_ids=list(run_ids))
+        return curves.groupby("run_id").kind.apply(lambda k: bool((k == "reeval").any()))
+    assert reevaluated(out, first.run_id).all(), "each warm step 0 re-evaluates stale samples"
+    assert not reevaluated(out, old[old.step == 0].run_id).any(), "a cold step 0 has none"

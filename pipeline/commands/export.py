@@ -6,13 +6,15 @@ also the best clip of every schedule step, ``clips/<transition>/variants/<vary>=
 and its sidecar (``pipeline.export.variants``). ``--validate`` also
 runs the Khronos glTF-Validator on every GLB written (needs ``npm ci --prefix
 tools/gltf-validator``). Exit codes: 0 exported (and valid); 1 nothing to export, or a file
-failed validation, or a transition (or variant) was skipped (no ok run, or its export failed);
-2 not a run directory or bad arguments.
+failed validation, or a transition (or variant) was skipped because it has no ok run or its
+export failed (a transition whose runs found no transition, ``no_transition``, only gets its
+marker and is not an error); 2 not a run directory or bad arguments.
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,24 +35,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.errors import ValidationError
+    from pipeline.errors import StoreError, ValidationError
     from pipeline.export import export_run
+    from pipeline.lock import RunDirLock
+
+    if not (Path(args.run_dir) / "runs.parquet").is_file():
+        raise StoreError(f"{args.run_dir}: not a run directory (no runs.parquet)")
 
     def progress(done: int, total: int, name: str) -> None:
         print(f"[{done}/{total}] {name}", flush=True)
 
-    summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
-                         bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress)
-    for name, reason in summary.skipped:
-        print(f"skipped {name}: {reason}")
-    for item in summary.exported:
-        files = ", ".join(sorted(p.name for p in item.files.values()))
-        print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}) -> "
-              f"{item.folder} [{files}]")
-    if not summary.exported:
-        print(f"nothing to export in {args.run_dir}")
-        return 1
-    variants, variants_skipped = _variants(args, progress) if args.variants else ([], [])
+    with RunDirLock(args.run_dir):  # not while a driver writes the directory
+        summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
+                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress)
+        for name, reason in summary.skipped:
+            print(f"skipped {name}: {reason}")
+        for item in summary.exported:
+            files = ", ".join(sorted(p.name for p in item.files.values()))
+            print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}) -> "
+                  f"{item.folder} [{files}]")
+        if not summary.exported:
+            print(f"nothing to export in {args.run_dir}")
+            return 1
+        variants, variants_skipped = _variants(args, progress) if args.variants else ([], [])
     if args.validate:
         from pipeline.export.validate import check_gltf
 
@@ -62,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"validation failed: {exc}")
             return 1
         print(f"glTF-Validator: {len(glbs)} file(s), 0 errors, 0 warnings")
-    return 1 if summary.skipped or variants_skipped else 0
+    # a transition whose runs found no transition is a recorded outcome, not a failed export
+    failed = [n for n, reason in summary.skipped if not str(reason).startswith("no transition")]
+    return 1 if failed or variants_skipped else 0
 
 
 def _variants(args: argparse.Namespace, progress) -> tuple[list, list]:

@@ -6,10 +6,13 @@ kept, changed and new ones run (changed transitions may start warm), the others 
 
 Exit codes: 0 every run finished (ok, or ``no_transition``: it ran but its best is no better
 than a hard cut, listed in the summary); 1 some run failed (recorded with its reason in
-runs.parquet; the others continued); 2 invalid manifest, a directory that is not a run
-directory, of another rig or with a hand-edited library file, or an unreachable cluster, with
-nothing written; 130 interrupted (Ctrl-C): the directory is complete up to the last
-finished run, and the same command resumes it.
+runs.parquet; the others continued), the export or the report failed, or the machine refused
+a write (disk full, permission denied: one error line naming the path; the directory stays
+resumable); 2 invalid manifest, a directory that is not a run directory, of another rig or
+with a hand-edited library file, another driver writing the directory, or unreachable
+cluster, with nothing written; 130 interrupted (Ctrl-C): the directory is complete up to the
+last finished run, and the same command resumes it. A resume (or a grown manifest) first
+verifies the kept runs' files and runs the damaged ones again.
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-report", action="store_true", help="skip the HTML report")
     parser.add_argument("--verbose", "-v", action="store_true",
                         help="print a line for every finished run")
+    parser.add_argument("--no-estimate", action="store_true",
+                        help="skip the half-second timing that projects the run's time")
 
 
 class ProgressView:
@@ -109,25 +114,80 @@ def default_out(name: str, scale: float) -> Path:
     return Path("runs") / (name if scale == 1 else f"{name}-x{scale:g}")
 
 
-def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> None:
+def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> bool:
     """Export clips (``pipeline.export.export_run``) and render the report
-    (``reports.render_report``) when those packages are installed; their failure is reported
-    but does not change the exit code (the runs are safe on disk and can be re-exported)."""
+    (``reports.render_report``) when those packages are installed, holding the directory's
+    lock. A failure is reported on one line and makes the exit code 1 (the runs are safe on
+    disk: `export` and `report` redo just these steps); returns True when all went well."""
+    from pipeline.cli import one_line
+    from pipeline.lock import RunDirLock
+
     steps = [("pipeline.export", "export_run", args.no_export, "clips"),
              ("reports", "render_report", args.no_report, "report")]
-    for module, name, skip, what in steps:
-        if skip:
-            continue
-        try:
-            fn = getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError):
-            continue
-        try:
-            fn(run_dir)
+    ok = True
+    with RunDirLock(run_dir):
+        for module, name, skip, what in steps:
+            if skip:
+                continue
+            try:
+                fn = getattr(importlib.import_module(module), name)
+            except (ImportError, AttributeError):
+                continue
+            try:
+                result = fn(run_dir)
+            except Exception as exc:  # noqa: BLE001 - reported, runs stay valid
+                print(f"error: {what} failed: {one_line(exc)}", file=sys.stderr)
+                if isinstance(exc, OSError):  # a full disk fails the next step too
+                    return False
+                ok = False
+                continue
+            skipped = getattr(result, "skipped", [])
+            # a run that found no transition is a recorded outcome (listed in the run
+            # summary), not a failed export; anything else skipped is one
+            failed = [(n, r) for n, r in skipped if not str(r).startswith("no transition")]
+            if failed:
+                ok = False
+                print(f"error: {what}: {len(failed)} transition(s) not exported: " + "; ".join(
+                    f"{name} ({one_line(reason)})" for name, reason in failed), file=sys.stderr)
             console.print(f"{what}: written under {run_dir}", highlight=False)
-        except Exception as exc:  # noqa: BLE001 - reported, runs stay valid
-            console.print(f"{what} failed: {type(exc).__name__}: {exc}", markup=False,
-                          highlight=False)
+    return ok
+
+
+def _print_projection(manifest, args: argparse.Namespace, console) -> None:
+    """The run's own projected time, before it starts: its evaluations x the CPU time of one
+    evaluation of its first transition (a half-second timing, as ``validate`` does) / the
+    workers; on a machine that other work shares, also divided by the share of a core the
+    timing got. The progress line's ETA then follows the real rate."""
+    import os
+
+    from pipeline.commands.validate import format_duration
+    from pipeline.jobs import expand, summarize
+    from pipeline.runner.calibrate import calibrate
+
+    import time
+
+    chains = expand(manifest)
+    evaluations = summarize(chains).evaluations
+    t0 = time.perf_counter()
+    try:
+        cal = calibrate(chains, seconds=0.5)
+    except Exception as exc:  # noqa: BLE001 - a problem that does not build: the runs record why
+        console.print(f"projected: unavailable ({type(exc).__name__}: {exc})", markup=False)
+        return
+    cpu = cal.per_evaluation_s * evaluations
+    # the share of a core the timing got: below 1 on a machine that other work shares
+    share = min(cal.seconds / max(time.perf_counter() - t0 - cal.build_s, 1e-9), 1.0)
+    workers = args.workers or os.cpu_count() or 1
+    if args.address:
+        where = "divided by the cluster's CPUs"
+    else:
+        where = f"about {format_duration(cpu / workers)} on {workers} worker(s) with a core each"
+        if share < 0.8:
+            where += (f", {format_duration(cpu / workers / share)} at this machine's load (the "
+                      f"timing got {100 * share:.0f}% of a core)")
+    console.print(f"projected: {evaluations:,} evaluations x {1000 * cal.per_evaluation_s:.1f} "
+                  f"ms CPU = {format_duration(cpu)} of CPU; {where} (whole manifest, "
+                  "finished runs included)", highlight=False)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -137,12 +197,20 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.runner import run_manifest
 
     manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2
+    for warning in manifest.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     if args.workers is not None and (args.workers < 1 or args.address):
-        print("error: --workers must be >= 1 and applies to the embedded Ray only "
-              "(a cluster joined with --address uses all its CPUs)", file=sys.stderr)
+        print(f"error: --workers: must be >= 1 and applies to the embedded Ray only "
+              f"(a cluster joined with --address uses all its CPUs), got {args.workers}",
+              file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else default_out(manifest.name, manifest.scale)
     console = Console(stderr=False)
+    if not args.no_estimate:
+        _print_projection(manifest, args, console)
+
+    def note(message: str) -> None:
+        console.print(f"note: {message}", markup=False, highlight=False, soft_wrap=True)
 
     def tell_plan(delta) -> None:
         from pipeline.commands.validate import library_lines
@@ -155,10 +223,10 @@ def run(args: argparse.Namespace) -> int:
         summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
                                force=args.force, progress_fn=view.update,
                                keep_checkpoints=args.keep_checkpoints, prune=args.prune,
-                               plan_fn=tell_plan)
+                               plan_fn=tell_plan, notify=note)
     view.print_summary(summary, out)
     if summary.interrupted:
         console.print(f"interrupted: re-run the same command to resume {out}")
         return 130
-    _post_steps(out, args, console)
-    return 1 if summary.runs_failed else 0
+    posted = _post_steps(out, args, console)
+    return 1 if summary.runs_failed or not posted else 0

@@ -26,6 +26,8 @@ def base_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
         head_penalty=s.head_penalty,
         chest_penalty=s.chest_penalty,
         min_duration=s.min_duration,
+        balance=s.balance,
+        guess=s.guess,
     )
 
 

@@ -31,6 +31,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pipeline.atomic import READ_ERRORS
 from pipeline.errors import StoreError
 from pipeline.jobs import Chain, with_warm_start
 from pipeline.manifest.model import Manifest
@@ -94,35 +95,44 @@ class Delta:
 
 # ---------------------------------------------------------------------------- reading
 
-def read_library(root: str | Path) -> Library:
-    """The directory's library files; StoreError (naming the file) when one is unreadable."""
+def read_library(root: str | Path, fingerprint: str | None = None) -> Library:
+    """The directory's library files; StoreError (naming the file) when one is unreadable.
+
+    On a resume (the directory's fingerprint is ``fingerprint``, or unknown) a damaged
+    runs.parquet or manifest.resolved.toml is no refusal: the store notes it and verified
+    resume runs the damaged runs again (``pipeline.verify``)."""
     import pyarrow.parquet as pq
 
+    from pipeline.store import RunStore
+
     root = Path(root)
-    vpath = root / "versions.json"
-    if not vpath.is_file():
+    fp = RunStore(root).existing_fingerprint()
+    resume = fp is None or fp == fingerprint
+    if fp is None and not (root / "runs.parquet").is_file():
         return Library(root)
-    meta = _json(vpath, dict)
-    fp = meta.get("fingerprint")
     mpath = root / "manifest.resolved.toml"
     try:
-        rig = tomllib.loads(mpath.read_text())["rig"]
+        rig = str(tomllib.loads(mpath.read_text())["rig"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise StoreError(f"{mpath}: cannot tell this library's rig ({type(exc).__name__}: "
-                         f"{exc}); was it edited by hand? {_FORCE_HINT}") from None
+        if not resume:
+            raise StoreError(f"{mpath}: cannot tell this library's rig ({type(exc).__name__}: "
+                             f"{exc}); was it edited by hand? {_FORCE_HINT}") from None
+        rig = None
     tables = {}
     for name in ("runs.parquet", RETIRED):
         path = root / name
         try:
             rows = pq.read_table(path).to_pylist() if path.is_file() else []
             tables[name] = {str(r["run_id"]): r for r in rows}
-        except (OSError, ValueError, KeyError) as exc:
+        except READ_ERRORS as exc:
+            if resume and name == "runs.parquet":
+                tables[name] = {}
+                continue
             raise StoreError(f"{path}: not a readable runs table ({type(exc).__name__}: "
                              f"{str(exc)[:200]}); was it edited by hand? {_FORCE_HINT}") from None
     lib = _json(root / LIBRARY, dict) if (root / LIBRARY).is_file() else {}
-    return Library(root, fp if isinstance(fp, str) else None, str(rig), tables["runs.parquet"],
-                   tables[RETIRED], tuple(lib.get("generations", ())),
-                   dict(lib.get("warm_starts", {})))
+    return Library(root, fp, rig, tables["runs.parquet"], tables[RETIRED],
+                   tuple(lib.get("generations", ())), dict(lib.get("warm_starts", {})))
 
 
 def _json(path: Path, kind: type):
@@ -142,7 +152,7 @@ def plan_library(root: str | Path, manifest: Manifest, chains: list[Chain], fing
                  *, force: bool = False) -> Delta:
     """What running ``chains`` (``jobs.expand(manifest)``) into ``root`` keeps, runs and
     retires. Reads only; raises StoreError for another rig or an unreadable library file."""
-    lib = Library(Path(root)) if force else read_library(root)
+    lib = Library(Path(root)) if force else read_library(root, fingerprint)
     if lib.rig is not None and lib.rig != manifest.rig:
         raise StoreError(f"{lib.root} is a library of rig {lib.rig!r}; this manifest's rig is "
                          f"{manifest.rig!r}: a different rig is a different library "
@@ -210,10 +220,12 @@ def _classify(lib: Library, chains: tuple[Chain, ...], warm: dict, cold: dict,
                  tuple(r for r in lib.rows if r not in named), warm, cold, generation, lib)
 
 
-def load_warm_states(root: str | Path, delta: Delta) -> dict[str, dict]:
-    """The states the warm chains' unfinished first steps start from (``plan.plan``)."""
-    finished = {rid for rid in delta.kept}
-    return warmstart.load_states(Path(root), delta.warm, list(delta.chains), finished)
+def load_warm_states(root: str | Path, delta: Delta, *,
+                     finished: set[str] | None = None) -> dict[str, dict]:
+    """The states the warm chains' unfinished first steps start from (``plan.plan``);
+    ``finished``: the run ids that need none (default: the kept ones)."""
+    done = set(delta.kept) if finished is None else finished
+    return warmstart.load_states(Path(root), delta.warm, list(delta.chains), done)
 
 
 # ---------------------------------------------------------------------------- writing
@@ -229,8 +241,7 @@ def apply_library(store, delta: Delta) -> None:
     # retired.parquet first: a crash between the writes leaves a row in both files (the
     # runs.parquet copy wins when the directory is read), never in neither
     _write_rows(store.root / RETIRED, retired.values(), keep_empty=bool(lib.retired))
-    for row in restored:
-        store.record_run(row, defer=True)
+    store.restore(restored)  # as recorded: their size and CRC-32 columns stay
     store.flush()
     if restored:
         _write_rows(store.root / RETIRED, [r for k, r in retired.items()
@@ -261,7 +272,7 @@ def prune_library(store, delta: Delta) -> int:
 
     root = store.root
     path = root / RETIRED
-    lib = read_library(root)
+    lib = read_library(root, delta.generation.get("fingerprint"))
     gone = list(lib.retired.values())
     if path.is_file():
         _write_rows(path, [], keep_empty=True)

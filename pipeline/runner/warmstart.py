@@ -42,7 +42,8 @@ class WarmStart:
     """A new chain's start: the cold chain id it replaces, the run whose last state it
     continues (its chain, step and checkpoint file, relative to the run directory), the
     sampler and D of that state, and what changed ("sigmas.J 200 -> 65", ...). A warm chain
-    that ran here before has only the first two and the sampler (step -1)."""
+    that ran here before has only the first two and the sampler (step -1). ``digest``: the
+    checkpoint's (size in bytes, CRC-32) as its run recorded them (None: not recorded)."""
 
     cold_chain_id: str
     source_run_id: str
@@ -52,6 +53,7 @@ class WarmStart:
     sampler: str
     dim: int
     changes: tuple[str, ...]
+    digest: tuple[int, int] | None = None
 
 
 def chain_key(row) -> tuple[str, str, str, int]:
@@ -152,7 +154,12 @@ def _compatible(chain: Chain, source: dict, rig: str) -> tuple[WarmStart | None,
                      "changed)"
     return WarmStart(chain.chain_id, str(source["run_id"]), str(source["chain_id"]),
                      int(source["step"]), str(source["checkpoint_path"]), str(source["sampler"]),
-                     int(source["dim"]), changes), ""
+                     int(source["dim"]), changes, _digest(source)), ""
+
+
+def _digest(row: dict) -> tuple[int, int] | None:
+    size, crc = row.get("checkpoint_bytes"), row.get("checkpoint_crc32")
+    return None if size is None or crc is None else (int(size), int(crc))
 
 
 def _changes(name: str, old, new) -> list[str]:
@@ -175,7 +182,7 @@ def load_states(root: Path, starts: dict[str, WarmStart], chains: list[Chain],
     chains (``starts``: by their new chain id) whose step 0 has not finished. Raises
     StoreError (nothing written) when a state is missing, unreadable, or of another sampler or
     dimension D than its run."""
-    from pipeline.store import load_arrays
+    from pipeline.store import READ_ERRORS, file_digest, load_arrays
 
     out = {}
     for chain in chains:
@@ -184,9 +191,11 @@ def load_states(root: Path, starts: dict[str, WarmStart], chains: list[Chain],
             continue
         path = root / start.checkpoint
         try:
+            if start.digest is not None and file_digest(path) != start.digest:
+                raise ValueError("its size or CRC-32 differs from what the run wrote")
             arrays = load_arrays(path)
             name, dim = str(arrays["name"][()]), int(arrays["dim"][()])
-        except (OSError, ValueError, KeyError) as exc:
+        except READ_ERRORS as exc:
             raise StoreError(f"{path}: the sampler state run {start.source_run_id} ended with "
                              f"cannot be read ({type(exc).__name__}: {exc}); a warm start of "
                              f"{job.transition} needs it (set warm_start = false to start "
