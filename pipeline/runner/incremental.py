@@ -128,8 +128,8 @@ def read_library(root: str | Path, fingerprint: str | None = None) -> Library:
             if resume and name == "runs.parquet":
                 tables[name] = {}
                 continue
-            raise StoreError(f"{path}: not a readable runs table ({type(exc).__name__}: "
-                             f"{str(exc)[:200]}); was it edited by hand? {_FORCE_HINT}") from None
+            raise StoreError(f"{path}: not a readable runs table ({type(exc).__name__}); was "
+                             f"it edited by hand? {_FORCE_HINT}") from None
     lib = _json(root / LIBRARY, dict) if (root / LIBRARY).is_file() else {}
     return Library(root, fp, rig, tables["runs.parquet"], tables[RETIRED],
                    tuple(lib.get("generations", ())), dict(lib.get("warm_starts", {})))
@@ -154,7 +154,7 @@ def plan_library(root: str | Path, manifest: Manifest, chains: list[Chain], fing
     retires. Reads only; raises StoreError for another rig or an unreadable library file."""
     lib = Library(Path(root)) if force else read_library(root, fingerprint)
     if lib.rig is not None and lib.rig != manifest.rig:
-        raise StoreError(f"{lib.root} is a library of rig {lib.rig!r}; this manifest's rig is "
+        raise StoreError(f"{lib.root}: a library of rig {lib.rig!r}; this manifest's rig is "
                          f"{manifest.rig!r}: a different rig is a different library "
                          f"({_FORCE_HINT})")
     starts, cold = warmstart.choose(chains, manifest, lib.rows, lib.retired, lib.warm_starts,

@@ -96,7 +96,8 @@ def choose(chains: list[Chain], manifest: Manifest, rows: dict[str, dict],
             _latest_state(by_key.get(_job_key(chain), {}), root)
         if source is None:
             continue
-        start, why = _compatible(chain, source, manifest.rig)
+        table = root / ("runs.parquet" if source["run_id"] in rows else "retired.parquet")
+        start, why = _compatible(chain, source, manifest.rig, table)
         if start is None:
             cold[chain.chain_id] = why
         else:
@@ -137,12 +138,13 @@ def _latest_state(chains_of_key: dict[str, list[dict]], root: Path) -> dict | No
     return max(steps, key=lambda r: int(r["step"])) if steps else None
 
 
-def _compatible(chain: Chain, source: dict, rig: str) -> tuple[WarmStart | None, str]:
-    """The warm start of ``chain`` from ``source`` (a runs.parquet row), or why it is cold."""
+def _compatible(chain: Chain, source: dict, rig: str, table: Path
+                ) -> tuple[WarmStart | None, str]:
+    """The warm start of ``chain`` from ``source`` (a row of ``table``), or why it is cold."""
     old = identity(spec_dict(spec_from_json(str(source["spec_json"]))))
     new = identity(spec_dict(chain.runs[0].spec))
     if old["rig"] != rig:
-        raise StoreError(f"run {source['run_id']} in runs.parquet is a run of rig "
+        raise StoreError(f"{table}: run {source['run_id']} is a run of rig "
                          f"{old['rig']!r}, this library's rig is {rig!r}: a warm start needs a "
                          "run of the same rig (the file was edited by hand?)")
     problem = [f for f in PROBLEM_FIELDS if old[f] != new[f]]
