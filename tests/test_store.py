@@ -139,3 +139,25 @@ def test_a_checkpoint_that_differs_from_what_was_written_is_not_resumed_from(tmp
     path.write_bytes(bytes(data))
     assert again.read_checkpoint("chain", 0) is None
     assert len(notes) == 1 and "CRC-32" in notes[0] and "restarts earlier" in notes[0]
+
+
+def test_forget_returns_the_rows_and_restore_keeps_their_digests(tmp_path):
+    """A retired run's row goes out with its size and CRC-32 columns and comes back with them
+    (``record_run`` would fill them from this session's writes: none for an old run)."""
+    store = RunStore(tmp_path / "r")
+    store.prepare("fp1", "", {})
+    store.write_best("a", np.zeros(3))
+    store.record_run({**run_row(0, "a"), "best_path": "best/a.npy", "schedule": "single",
+                      "sampler": "cma"})
+    row = store.finished()["a"]
+    assert row["best_bytes"] == (tmp_path / "r" / "best" / "a.npy").stat().st_size
+    assert store.forget(["a", "missing"]) == [row] and store.finished() == {}
+    store.flush()
+    assert load_runs(tmp_path / "r").empty
+    later = RunStore(tmp_path / "r")  # another session: nothing written by it
+    later.prepare("fp2", "", {}, grow=True)
+    later.restore([row])
+    later.flush()
+    (back,) = pq.read_table(tmp_path / "r" / "runs.parquet").to_pylist()
+    assert (back["best_bytes"], back["best_crc32"]) == (row["best_bytes"], row["best_crc32"])
+    assert back["best_crc32"] is not None

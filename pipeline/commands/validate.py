@@ -124,7 +124,8 @@ def _print_library(manifest, chains, out: str) -> int:
     from pipeline.store import RunStore
 
     fp = fingerprint(manifest, pipeline.__version__)
-    RunStore(out).check(fp, grow=True)  # StoreError: files that are not a run directory
+    run_ids = {j.run_id for c in chains for j in c.runs}  # recognise a resume as `run` does
+    RunStore(out).check(fp, grow=True, run_ids=run_ids)  # StoreError: not a run directory
     delta = plan_library(out, manifest, chains, fp)
     load_warm_states(out, delta)  # StoreError: a warm start's state is missing or foreign
     for line in library_lines(delta, out):
