@@ -52,7 +52,8 @@ RUNS_SCHEMA = pa.schema(
        ("checkpoint_path", _S), ("started_at", pa.timestamp("us", tz="UTC")),
        ("finished_at", pa.timestamp("us", tz="UTC")), ("wall_s", _F), ("cpu_s", _F),
        ("eval_cpu_s", _F), ("evals_per_s", _F), ("worker", _S), ("cluster_cpus", _I),
-       ("package_version", _S), ("mujoco_version", _S), ("ray_version", _S)]
+       ("package_version", _S), ("mujoco_version", _S), ("ray_version", _S),
+       ("warm_from", _S)]
     + [(f"{kind}_{what}", pa.int64()) for kind in ("curves", "best", "checkpoint")
        for what in ("bytes", "crc32")])
 # Size and CRC-32 of each of a run's files as written (resume and `check` compare them); they
@@ -65,7 +66,7 @@ WALL_COLUMNS = ("started_at", "finished_at", "wall_s", "cpu_s", "eval_cpu_s", "e
 RUNS_FLUSH_S = 2.0  # deferred rows reach runs.parquet at most this late (s)
 
 STORE_ENTRIES = ("curves", "state", "best", "clips", "report", "runs.parquet",
-                 "manifest.resolved.toml", "versions.json")
+                 "manifest.resolved.toml", "versions.json", "retired.parquet", "library.json")
 
 
 # ---------------------------------------------------------------------------- writer
@@ -113,8 +114,9 @@ class RunStore:
         return len(ids) > 0 and set(ids.to_pylist()) <= run_ids
 
     def check(self, fingerprint: str, *, force: bool = False,
-              run_ids: set[str] | None = None) -> bool:
-        """Raise StoreError if the directory holds another manifest's run (unless ``force``).
+              run_ids: set[str] | None = None, grow: bool = False) -> bool:
+        """Raise StoreError if the directory holds another manifest's run (unless ``force``,
+        or ``grow``: the caller keeps what is unchanged, ``pipeline.runner.incremental``).
 
         Returns True when the directory holds this manifest's run (a resume); ``run_ids``
         (the manifest's) recognise it when both metadata files are damaged. Writes nothing.
@@ -128,7 +130,7 @@ class RunStore:
         old = self.existing_fingerprint()
         if old == fingerprint or (old is None and self._holds_only(run_ids)):
             return True
-        if force:
+        if force or (grow and old):
             return False
         what = "a run of a different manifest (or settings/--scale/version)" if old else \
             "files that are not a run directory"
@@ -136,16 +138,21 @@ class RunStore:
                          "to replace it")
 
     def prepare(self, fingerprint: str, resolved_toml: str, versions: dict[str, Any], *,
-                force: bool = False, run_ids: set[str] | None = None) -> bool:
-        """Create or reopen the directory; returns True when resuming this manifest's run."""
-        resuming = self.check(fingerprint, force=force, run_ids=run_ids)
-        if not resuming and self.root.exists():
+                force: bool = False, run_ids: set[str] | None = None,
+                grow: bool = False) -> bool:
+        """Create or reopen the directory; returns True when resuming this manifest's run.
+
+        ``grow``: a directory of another manifest's run is reopened with its rows (not
+        cleared); the caller retires the rows the new manifest does not name."""
+        resuming = self.check(fingerprint, force=force, run_ids=run_ids, grow=grow)
+        reopen = resuming or (grow and not force and self.existing_fingerprint() is not None)
+        if not reopen and self.root.exists():
             self._clear()
         try:
             self.root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise machine_error(exc, self.root, "create the directory") from None
-        if resuming:
+        if reopen:
             self._rows, self._ckpt_index = self._read_rows(), None
             self._remove_temp_files()
         meta = {"schema": SCHEMA_VERSION, "fingerprint": fingerprint, **versions}
@@ -186,11 +193,21 @@ class RunStore:
         """run_id -> runs.parquet row of every recorded run (ok or failed)."""
         return dict(self._rows)
 
-    def forget(self, run_ids) -> None:
-        """Drop these runs' rows (their files are damaged): the next ``plan`` runs them again."""
-        for run_id in run_ids:
-            if self._rows.pop(run_id, None) is not None:
-                self._dirty, self._ckpt_index = True, None
+    def forget(self, run_ids) -> list[dict[str, Any]]:
+        """Drop these runs' rows (written at the next ``flush``): their files are damaged, so
+        the next ``plan`` runs them again, or the manifest no longer names them (retired).
+        Returns the rows dropped."""
+        dropped = [self._rows.pop(r) for r in list(run_ids) if r in self._rows]
+        if dropped:
+            self._dirty, self._ckpt_index = True, None
+        return dropped
+
+    def restore(self, rows) -> None:
+        """Put back rows as they were recorded (retired runs a manifest names again): unlike
+        ``record_run`` their size and CRC-32 columns are kept (written the session they ran)."""
+        for row in rows:
+            self._rows[row["run_id"]] = dict(row)
+            self._dirty, self._ckpt_index = True, None
 
     @staticmethod
     def curves_rel(schedule: str, sampler: str, run_id: str) -> str:

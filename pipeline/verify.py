@@ -7,7 +7,9 @@ size and CRC-32 and holds the sampler's ``dim``. Reading the small files whole a
 checkpoints once is cheap next to any run (a few ms per run). ``verify_runs`` is what a resume
 calls before planning (a damaged run is run again, its chain from the last good checkpoint);
 ``check_run_dir`` adds the directory's own files and is what ``python -m pipeline check``
-prints.
+prints. It checks the runs of ``retired.parquet`` too (runs an earlier manifest of a growing
+library named, ``pipeline.runner.incremental``): their files stay on disk until ``run
+--prune`` deletes them, and a later manifest may restore them or warm start from them.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ class Damage:
     path: str
     problem: str
     run_id: str = ""
+    retired: bool = False  # a run of retired.parquet (running again does not repair it)
 
 
 @dataclass
@@ -181,12 +184,38 @@ def check_run_dir(run_dir: str | Path) -> CheckReport:
     if not (root / "runs.parquet").exists() and any((root / "best").glob("*.npy")):
         report.damaged.append(Damage("runs.parquet", "missing, but runs wrote their files: "
                                                      "every run is run again"))
-    report.runs_checked = sum(r.get("status") in COMPLETED for r in rows.values())
-    report.files_checked = sum(1 for _ in run_files(root, rows))
+    retired = _retired_rows(root, report)
+    report.runs_checked = sum(r.get("status") in COMPLETED
+                              for r in (*rows.values(), *retired.values()))
+    report.files_checked = sum(1 for _ in run_files(root, rows)) + \
+        sum(1 for _ in run_files(root, retired))
     report.damaged += verify_runs(root, rows)
+    report.damaged += [Damage(d.path, d.problem, d.run_id, retired=True)
+                       for d in verify_runs(root, retired)]
     report.damaged += _export_damage(root, rows)
-    _leftovers(root, rows, report)
+    _leftovers(root, {**retired, **rows}, report)
     return report
+
+
+def _retired_rows(root: Path, report: CheckReport) -> dict[str, dict]:
+    """retired.parquet's rows (none when there is no such file), and library.json read."""
+    from pipeline.runner.incremental import LIBRARY, RETIRED
+
+    if (root / LIBRARY).exists():
+        try:
+            if not isinstance(json.loads((root / LIBRARY).read_text()), dict):
+                raise ValueError("not a JSON object")
+        except (OSError, ValueError) as exc:
+            report.damaged.append(Damage(LIBRARY, f"unreadable ({type(exc).__name__}): run "
+                                                  "with --force to start the library over"))
+    if not (root / RETIRED).exists():
+        return {}
+    try:
+        return {r["run_id"]: r for r in pq.read_table(root / RETIRED).to_pylist()}
+    except READ_ERRORS as exc:
+        report.damaged.append(Damage(RETIRED, f"unreadable ({type(exc).__name__}): run with "
+                                              "--force to start the library over"))
+        return {}
 
 
 def _export_damage(root: Path, rows: dict[str, dict]) -> list[Damage]:

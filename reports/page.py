@@ -52,12 +52,14 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
     panels = _sampler_panels(data, None if raw else smoothing)
     samplers_html = "".join(panels.values()) or '<p class="muted">No curves recorded yet.</p>'
     views, renderer_name, note = _transitions(data, renderer, say)
+    variants_html = _variants(data, renderer, say)
     say("writing the page", 0.95)
     paged = graphpages.is_paged(views)
     if paged:  # a whole graph: every card on its own page (reports.graphpages)
         samplers_html = _paged_pages(data, views, panels, renderer_name)
     text = _document(data, samplers_html, views, renderer_name, note,
-                     smoothing=None if raw else smoothing, paged=paged)
+                     smoothing=None if raw else smoothing, paged=paged,
+                     variants_html=variants_html)
     out = Path(run_dir) / "report" / "index.html"
     from pipeline.export.graphfile import set_verdicts
     from pipeline.store import atomic_write_bytes
@@ -152,6 +154,18 @@ def _transitions(data: RunData, mode: str, say: ProgressFn
         if view.name in motions:
             _fill_pictures(view, motions[view.name], [rendered.frames[i] for i in plan[view.name]])
     return views, _renderer_label(rendered.renderer), rendered.note
+
+
+def _variants(data: RunData, mode: str, say: ProgressFn) -> str:
+    """The variants part (``reports.variants``): "" unless ``export --variants`` ran."""
+    from reports import variants
+
+    found = variants.load_variants(data)
+    if not found:
+        return ""
+    say("rendering the variants", 0.9)
+    variants.render(found, data.root, mode)
+    return variants.section(found)
 
 
 def _files(data: RunData, name: str) -> list[tuple[str, str]]:
@@ -249,7 +263,7 @@ def _paged_pages(data: RunData, views: list, panels: dict[str, str], renderer: s
 
 
 def _document(data: RunData, samplers_html: str, views: list, renderer: str, note: str, *,
-              smoothing: int | None, paged: bool = False) -> str:
+              smoothing: int | None, paged: bool = False, variants_html: str = "") -> str:
     h = health_of(data)
     render_note = (f'<div class="note">Pictures are a matplotlib skeleton drawing because '
                    f'MuJoCo\'s offscreen renderer was unavailable ({esc(note)}).</div>'
@@ -265,7 +279,11 @@ def _document(data: RunData, samplers_html: str, views: list, renderer: str, not
             f"best clip of each transition next to the crossfade of the same length a user "
             f"would otherwise ship. Pictures: {esc(renderer)}.</p>{render_note}"
             + overview + cards_html + "</section>"
-            '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
+            + (f'<section class="part" id="variants"><h2>Variants</h2><p class="sub">The best '
+               f"clip of every schedule step (<code>export --variants</code>), side by side with "
+               f"its metrics: pick one by looking.</p>{variants_html}</section>"
+               if variants_html else "")
+            + '<section class="part" id="samplers"><h2>Sampler comparison</h2><p class="sub">'
             f"{_samplers_intro(smoothing)}</p>{samplers_html}</section>"
             '<section class="part" id="health"><h2>Run health</h2>'
             f"{sections.health_section(h, data.manifest_text, renderer)}</section>")
@@ -274,8 +292,8 @@ def _document(data: RunData, samplers_html: str, views: list, renderer: str, not
     footer = (f"Generated {stamp} by transition-pipeline "
               f"{esc(data.versions.get('package', '?'))} from <code>{esc(data.root.name)}"
               f"</code> · curves {curves_mode} · pictures: {esc(renderer)}.")
-    nav = ([("graph", "Graph")] if len(views) > 1 else []) + [
-        ("transitions", "Transitions"), ("samplers", "Sampler comparison"),
-        ("health", "Run health")]
+    nav = ([("graph", "Graph")] if len(views) > 1 else []) + [("transitions", "Transitions")] \
+        + ([("variants", "Variants")] if variants_html else []) \
+        + [("samplers", "Sampler comparison"), ("health", "Run health")]
     return page(f"{data.name} · transition report", _header(data, h, len(views)), nav, body,
                 footer)

@@ -2,7 +2,9 @@
 
 Checks what a resume checks (every finished run's curve part, best vector and newest
 checkpoint against the size, CRC-32 and shapes ``runs.parquet`` records) plus the directory's
-own files (``versions.json``, ``manifest.resolved.toml``, ``runs.parquet``) and the exported
+own files (``versions.json``, ``manifest.resolved.toml``, ``runs.parquet``, a growing
+library's ``retired.parquet`` and ``library.json``, whose retired runs' files are checked too:
+``run --prune`` deletes a damaged one) and the exported
 clips and report, and prints one line per damaged file and what repairs it. Exit codes: 0
 nothing damaged; 1 something is damaged (running the manifest again repairs it: the damaged
 runs run again, the clips and report are rewritten); 2 not a run directory.
@@ -57,10 +59,13 @@ def run(args: argparse.Namespace) -> int:
     for note in report.notes:
         print(f"note: {note}")
     for d in report.damaged:
-        owner = f" (run {d.run_id}: runs again)" if d.run_id else ""
+        owner = f" (run {d.run_id}: runs again)" if d.run_id and not d.retired else ""
+        if d.retired:
+            owner = f" (retired run {d.run_id}: `run --prune` deletes it)"
         print(f"damaged: {root / d.path}: {d.problem}{owner}")
     print(f"checked {report.runs_checked} finished run(s), {report.files_checked} run file(s): "
           + ("no damage" if report.ok else f"{len(report.damaged)} damaged file(s)"))
     if not report.ok:
-        print(f"repair: {_repair_command(root)}")
+        prune = " --prune" if any(d.retired for d in report.damaged) else ""
+        print(f"repair: {_repair_command(root)}{prune}")
     return 0 if report.ok else 1
