@@ -70,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
             return 1
         print(f"glTF-Validator: {len(glbs)} file(s), 0 errors, 0 warnings")
     # a transition whose runs found no transition is a recorded outcome, not a failed export
-    failed = [n for n, reason in summary.skipped if not str(reason).startswith("no transition")]
-    return 1 if failed or variants_skipped else 0
+    return 1 if summary.failed or variants_skipped else 0
 
 
 def _variants(args: argparse.Namespace, progress) -> tuple[list, list]:

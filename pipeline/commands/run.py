@@ -141,10 +141,9 @@ def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> bool:
                     return False
                 ok = False
                 continue
-            skipped = getattr(result, "skipped", [])
             # a run that found no transition is a recorded outcome (listed in the run
             # summary), not a failed export; anything else skipped is one
-            failed = [(n, r) for n, r in skipped if not str(r).startswith("no transition")]
+            failed = getattr(result, "failed", [])
             if failed:
                 ok = False
                 print(f"error: {what}: {len(failed)} transition(s) not exported: " + "; ".join(

@@ -58,6 +58,13 @@ class ExportSummary:
     exported: list[ExportedTransition] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)
     library: Path | None = None  # clips/library.glb (with clips/graph.json), when GLB is asked
+    no_transition: list[str] = field(default_factory=list)  # skipped: runs found no transition
+
+    @property
+    def failed(self) -> list[tuple[str, str]]:
+        """The skipped transitions that are failures: all but those whose runs found no
+        transition (a recorded outcome, DESIGN §15, not a failed export)."""
+        return [(n, r) for n, r in self.skipped if n not in self.no_transition]
 
 
 def check_formats(formats) -> tuple[str, ...]:
@@ -96,19 +103,21 @@ def best_no_transition(group) -> dict | None:
                             na_position="last").iloc[0].to_dict()
 
 
-def _mark_no_transition(run_dir: Path, runs, name: str) -> None:
-    """The no-clip marker of a transition without one (see the module docstring)."""
+def _mark_no_transition(run_dir: Path, runs, name: str) -> bool:
+    """The no-clip marker of a transition without one (see the module docstring); False if
+    none of its runs ended ``no_transition`` (nothing finished at all)."""
     from pipeline.export.sidecar import no_transition_sidecar
     from pipeline.store import atomic_write_bytes
 
     row = best_no_transition(runs[runs.transition == name])
     if row is None:
-        return
+        return False
     folder = run_dir / "clips" / name
     for stale in (f"{label}.{fmt}" for label in ("transition", "preview") for fmt in FORMATS):
         (folder / stale).unlink(missing_ok=True)
     meta = no_transition_sidecar(row)
     atomic_write_bytes(folder / "transition.json", (json.dumps(meta, indent=2) + "\n").encode())
+    return True
 
 
 def _specs(run_dir: Path) -> tuple[dict, str]:
@@ -167,7 +176,8 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     best, skipped = best_rows(runs)
     summary = ExportSummary(run_dir, skipped=skipped)
     for name, _reason in skipped:
-        _mark_no_transition(run_dir, runs, name)
+        if _mark_no_transition(run_dir, runs, name):
+            summary.no_transition.append(name)
     for k, (name, row) in enumerate(best.items()):
         try:
             summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps,
