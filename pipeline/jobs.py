@@ -139,6 +139,9 @@ def spec_dict(spec: TransitionSpec) -> dict:
     for name in ("balance", "guess"):  # nor is an optional layer that is off (issue 13)
         if d.get(name) is None:
             d.pop(name, None)
+    for name in BalanceGains.OPTIONAL:  # nor a balance option that is off (0)
+        if d.get("balance") and d["balance"].get(name) == 0:
+            del d["balance"][name]
     return d
 
 

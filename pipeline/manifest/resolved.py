@@ -37,9 +37,18 @@ def settings_dict(s: RunSettings) -> dict[str, Any]:
          "chest_penalty": s.chest_penalty, "min_duration": s.min_duration}
     for key, value, off in (("balance", s.balance, False), ("guess", s.guess, "thesis")):
         if value is not None:
-            d[key] = value if value == AUTO else dataclasses.asdict(value)
+            d[key] = value if value == AUTO else _plain(value)
         elif s.moving:
             d[key] = off
+    return d
+
+
+def _plain(value) -> dict[str, Any]:
+    """A balance or guess dataclass as data, without its optional fields that are off (0)."""
+    d = dataclasses.asdict(value)
+    for name in getattr(value, "OPTIONAL", ()):
+        if d.get(name) == 0:
+            del d[name]
     return d
 
 

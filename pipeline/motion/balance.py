@@ -19,7 +19,10 @@ state, the way SIMBICON (Yin, Loken and van de Panne 2007) closes its loop:
 - stance hip, the pelvis kept upright in the world: flex -= torso * pitch, abduction +=
   s * torso * roll (pitch > 0: leaning forward; roll > 0: the left side up);
 
-every correction clipped to +-``limit`` rad and the corrected targets to the joint range. The
+every correction clipped to +-``limit`` rad and the corrected targets to the joint range. With
+``fade`` > 0 s the corrections are scaled by min(1, r / fade), r the time (s) left in the
+simulation's schedule, so they vanish at its end and the servos settle on the optimized targets
+themselves (the end pose is then the optimizer's, not the layer's; 0: no fade). The
 corrections are recomputed every ``UPDATE_EVERY`` physics steps (1: every step) and held in
 between; the state is read from what the previous physics step computed (MuJoCo
 fills positions, the centre of mass and contacts at the start of a step), so the loop has one
@@ -51,7 +54,8 @@ UPDATE_EVERY = 1
 @dataclass(frozen=True)
 class BalanceGains:
     """Feedback gains (see the module docstring). step_d, ankle_d: rad/m; step_v, ankle_v:
-    rad/(m/s); torso: rad/rad; limit: rad. Defaults: measured on walk -> crouch (issue 13)."""
+    rad/(m/s); torso: rad/rad; limit: rad; fade: s (0 = none). Defaults: measured on walk ->
+    crouch (issue 13)."""
 
     step_d: float = 0.3
     step_v: float = 0.3
@@ -59,8 +63,10 @@ class BalanceGains:
     ankle_v: float = 0.2
     torso: float = 1.0
     limit: float = 0.6
+    fade: float = 0.0
 
-    NAMES = ("step_d", "step_v", "ankle_d", "ankle_v", "torso", "limit")
+    NAMES = ("step_d", "step_v", "ankle_d", "ankle_v", "torso", "limit", "fade")
+    OPTIONAL = ("fade",)  # left out of a spec's identity at 0, so older runs keep their ids
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -114,8 +120,10 @@ class BalanceLayer:
         """Start a chunk: ``vel0`` (3,) the start state's root velocity (m/s)."""
         self._vel0 = np.asarray(vel0, dtype=float)[:3].copy()
 
-    def targets(self, base: np.ndarray, step: int, state: Frames) -> np.ndarray:
-        """base (k, J) rad, the optimized targets of this step -> the corrected targets."""
+    def targets(self, base: np.ndarray, step: int, state: Frames,
+                left: np.ndarray | None = None) -> np.ndarray:
+        """base (k, J) rad, the optimized targets of this step -> the corrected targets.
+        left (k,): physics steps left in each simulation's schedule (used by ``fade``)."""
         k = base.shape[0]
         if step == 0:
             return base
@@ -123,7 +131,10 @@ class BalanceLayer:
             self._update(k, step, state)
         out = base.copy()
         cols = self._cols
-        out[:, cols] = np.clip(base[:, cols] + self._corr[:k], self._lo, self._hi)
+        corr = self._corr[:k]
+        if self.gains.fade > 0 and left is not None:
+            corr = corr * fade_weight(left * self.dt, self.gains.fade)[:, None]
+        out[:, cols] = np.clip(base[:, cols] + corr, self._lo, self._hi)
         return out
 
     def _update(self, k: int, step: int, state: Frames) -> None:
@@ -136,6 +147,12 @@ class BalanceLayer:
         self._prev[:k] = c
         self._corr[:k] = leg_corrections(self.gains, c, vel - self._vref, state.feet,
                                          state.touch > 0, state.xmat, self._support[:k])
+
+
+def fade_weight(left: np.ndarray, fade: float) -> np.ndarray:
+    """(k,) min(1, left / fade): the corrections' weight with ``left`` (k,) s of the schedule
+    to go; fade > 0 s."""
+    return np.minimum(1.0, np.maximum(left, 0.0) / fade)
 
 
 def heading_pitch_roll(xmat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,

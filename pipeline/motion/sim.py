@@ -128,7 +128,8 @@ class BatchSimulator:
             if layer is None:
                 self._ctrl[:k] = targets[step, :k]
             else:
-                self._ctrl[:k] = layer.targets(targets[step, :k], step, self._frames(k))
+                self._ctrl[:k] = layer.targets(targets[step, :k], step, self._frames(k),
+                                               left=last[:k] - step)
             self._forcerange[:k] = ranges[step, :k]
             frame = step % spf == 0
             if frame:

@@ -166,3 +166,38 @@ def test_same_x_same_fitness_in_another_process(with_layer):
     out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == [float(r.fitness).hex() for r in with_layer.evaluate_batch(sample_x(with_layer))]
+
+
+def test_fade_weight_falls_linearly_to_zero_at_the_end_of_the_schedule():
+    from pipeline.motion.balance import fade_weight
+
+    w = fade_weight(np.array([1.0, 0.3, 0.15, 0.0, -0.01]), 0.3)
+    assert w.tolist() == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0])
+
+
+def test_a_faded_layer_changes_only_the_last_part_of_each_rollout():
+    from pipeline.motion.guesses import CrossfadeGuess
+
+    # the crossfade guess stays up (a body lying on the ground gets no corrections to fade)
+    def problem(gains):
+        return build_problem(TransitionSpec(source=ClipState("walk", 0.8),
+                                            target=ClipState("crouch", 0.0), balance=gains,
+                                            guess=CrossfadeGuess()))
+
+    full_p, faded = problem(BalanceGains()), problem(BalanceGains(fade=0.25))
+    X = sample_x(full_p, n=3)
+    for full, fade in zip(full_p.simulate(X), faded.simulate(X)):
+        early = full.times < full.times[-1] - 0.25 - 1e-9  # before the fade window starts
+        assert np.array_equal(full.body_pos[early], fade.body_pos[early])
+        assert not np.array_equal(full.body_pos[-1], fade.body_pos[-1])
+
+
+def test_fade_off_keeps_the_spec_identity():
+    from pipeline.jobs import spec_to_json
+
+    spec = TransitionSpec(source=ClipState("walk", 0.8), target=ClipState("crouch", 0.0),
+                          balance=BalanceGains())
+    assert '"fade"' not in spec_to_json(spec)
+    faded = TransitionSpec(source=ClipState("walk", 0.8), target=ClipState("crouch", 0.0),
+                           balance=BalanceGains(fade=0.2))
+    assert '"fade":0.2' in spec_to_json(faded)
