@@ -26,9 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-duration", type=float, default=None, metavar="S",
                         help="shortest transition, s: the cut is searched from there on "
                              "(default 0.3; 0 = the thesis's cut over every frame)")
-    for name, default in (("P", 0.2), ("R", 0.2), ("V", 0.4), ("D", 1.0)):
+    for name, default in (("R", 0.2), ("V", 0.4), ("D", 1.0)):
         parser.add_argument(f"--sigma-{name}", type=float, default=default,
                             help=f"sigma_{name} (inf switches the goal off; default {default})")
+    parser.add_argument("--sigma-P", type=float, default=None,
+                        help="sigma_P, m (default auto: 0.2, or 0.1 for a moving transition)")
     parser.add_argument("--sigma-J", type=float, default=None,
                         help="sigma_J (default auto: 100, or 1000 for a moving transition)")
     parser.add_argument("--balance", choices=("auto", "on", "off"), default="auto",
@@ -66,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     at = args.from_at
     if at is None:
         at = min(1.0, source.duration)
-    sigmas = Sigmas(P=args.sigma_P, R=args.sigma_R, V=args.sigma_V, D=args.sigma_D,
+    sigmas = Sigmas(R=args.sigma_R, V=args.sigma_V, D=args.sigma_D,
                     S=args.sigma_S)
     spec = TransitionSpec(source=ClipState(args.source, at), target=ClipState(args.target,
                           args.to_at), rig=args.rig, root_offset=tuple(args.offset),
@@ -107,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _motion_settings(spec, args: argparse.Namespace):
-    """The spec with --balance, --guess and --sigma-J applied ("auto": pipeline.motion.moving)."""
+    """The spec with --balance, --guess, --sigma-J and --sigma-P applied ("auto":
+    pipeline.motion.moving)."""
     from dataclasses import replace
 
     from pipeline.motion.balance import BalanceGains
@@ -118,7 +121,9 @@ def _motion_settings(spec, args: argparse.Namespace):
     balance = {"auto": d.balance, "on": BalanceGains(), "off": None}[args.balance]
     guess = {"auto": d.guess, "crossfade": CrossfadeGuess(), "thesis": None}[args.guess]
     j = d.sigma_J if args.sigma_J is None else args.sigma_J
-    return replace(spec, balance=balance, guess=guess, sigmas=spec.sigmas.with_value("J", j))
+    p = d.sigma_P if args.sigma_P is None else args.sigma_P
+    return replace(spec, balance=balance, guess=guess,
+                   sigmas=spec.sigmas.with_value("J", j).with_value("P", p))
 
 
 def _f(v: float) -> str:

@@ -39,7 +39,8 @@ class RunSettings:
     balance: the balance feedback layer's gains (None = off); guess: the crossfade initial
     guess's parameters (None = the thesis's guess); either may be ``AUTO``: resolved per
     transition by ``pipeline.motion.moving`` (on for moving transitions), as is sigma_J when
-    ``jerk_auto`` (the manifest did not set sigma.J; ``sigmas.J`` then holds a placeholder).
+    ``jerk_auto`` (the manifest did not set sigma.J; ``sigmas.J`` then holds a placeholder),
+    and sigma_P when ``pose_auto`` (likewise for sigma.P).
     """
 
     samples: int = 4000
@@ -54,6 +55,7 @@ class RunSettings:
     balance: BalanceGains | None | str = "auto"
     guess: CrossfadeGuess | None | str = "auto"
     jerk_auto: bool = True
+    pose_auto: bool = True
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 
     def scaled(self, factor: float) -> "RunSettings":

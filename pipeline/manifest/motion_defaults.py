@@ -2,7 +2,8 @@
 
 ``pipeline.motion.moving`` decides per transition whether it moves (its source or target
 state's bones move faster than 0.25 m/s on average) and what that means: moving transitions
-get the balance layer, the crossfade guess and sigma_J = 1000; still ones the thesis's method.
+get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.1; still ones the
+thesis's method.
 After this, every ``RunSettings`` of a loaded manifest is concrete (no "auto" is left) and knows
 whether its transition moves, so the resolved manifest, run ids and specs spell out what ran; a
 still transition on the thesis's method has exactly the settings it had before these existed
@@ -35,6 +36,11 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
     d = MOVING_DEFAULTS if moving else STILL_DEFAULTS
     settings = replace(s, balance=d.balance if s.balance == AUTO else s.balance,
                        guess=d.guess if s.guess == AUTO else s.guess,
-                       sigmas=s.sigmas.with_value("J", d.sigma_J) if s.jerk_auto else s.sigmas,
-                       jerk_auto=False, moving=moving)
+                       sigmas=_sigmas(s, d), jerk_auto=False, pose_auto=False, moving=moving)
     return replace(tr, settings=settings)
+
+
+def _sigmas(s, d):
+    """The settings' sigmas with the "auto" ones (J, P) replaced by the motion's defaults."""
+    sigmas = s.sigmas.with_value("J", d.sigma_J) if s.jerk_auto else s.sigmas
+    return sigmas.with_value("P", d.sigma_P) if s.pose_auto else sigmas

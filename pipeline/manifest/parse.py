@@ -113,13 +113,14 @@ def _parse_export(t: Table) -> str:
 
 
 def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
-    sigmas, jerk_auto = base.sigmas, base.jerk_auto
+    sigmas, auto = base.sigmas, {"J": base.jerk_auto, "P": base.pose_auto}
     if t.has("sigma"):
         st = t.table("sigma")
         st.finish(Sigmas.NAMES)
-        if st.has("J"):
-            jerk_auto = st.raw("J") == AUTO
-        values = {n: getattr(sigmas, n) if n == "J" and jerk_auto else
+        for n in auto:  # sigma J and P may be "auto" (pipeline.motion.moving)
+            if st.has(n):
+                auto[n] = st.raw(n) == AUTO
+        values = {n: getattr(sigmas, n) if auto.get(n) else
                   st.number(n, getattr(sigmas, n), positive=True, allow_inf=True)
                   for n in Sigmas.NAMES}
         sigmas = Sigmas(**values)
@@ -139,7 +140,7 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
         min_duration=t.number("min_duration", base.min_duration),
         balance=_parse_balance(t, base.balance),
         guess=_parse_guess(t, base.guess),
-        jerk_auto=jerk_auto,
+        jerk_auto=auto["J"], pose_auto=auto["P"],
     )
     _check_min_duration(t, s)
     if s.random_samples > s.samples:
