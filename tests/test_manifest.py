@@ -346,10 +346,10 @@ sigma = { J = 300, P = 0.25 }
         MOVING_DEFAULTS.balance, MOVING_DEFAULTS.guess, 1000.0)
     assert (fixed.balance, fixed.guess, fixed.sigmas.J) == (None, MOVING_DEFAULTS.guess, 300.0)
     assert math.isinf(moving.sigmas.R)
-    assert (still.sigmas.P, moving.sigmas.P, fixed.sigmas.P) == (0.2, 0.1, 0.25)
+    assert (still.sigmas.P, moving.sigmas.P, fixed.sigmas.P) == (0.2, 0.05, 0.25)
     d = to_dict(m)["transitions"]
     assert d[0]["sigma"]["J"] == 100.0 and d[1]["sigma"]["J"] == 1000.0
-    assert [t["sigma"]["P"] for t in d] == [0.2, 0.1, 0.25]
+    assert [t["sigma"]["P"] for t in d] == [0.2, 0.05, 0.25]
     assert d[2]["sigma"]["J"] == 300.0 and d[2]["balance"] is False and "guess" in d[2]
     again = load(tmp_path, dumps_toml(to_dict(m)))
     assert [c.runs[0].spec for c in expand(again, "1")] == [c.runs[0].spec for c in expand(m, "1")]

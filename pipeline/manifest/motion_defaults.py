@@ -2,7 +2,7 @@
 
 ``pipeline.motion.moving`` decides per transition whether it moves (its source or target
 state's bones move faster than 0.25 m/s on average) and what that means: moving transitions
-get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.1; still ones the
+get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.05; still ones the
 thesis's method.
 After this, every ``RunSettings`` of a loaded manifest is concrete (no "auto" is left) and knows
 whether its transition moves, so the resolved manifest, run ids and specs spell out what ran; a

@@ -5,12 +5,13 @@ A state *moves* when the mean horizontal speed of its bones (the state's body ve
 an in-place walk cycle too (its legs swing, about 0.5), a standing or crouching pose or an idle
 clip does not (below 0.01). A transition moves when its source or its target state does.
 
-Manifests default ``balance``, ``guess`` and ``sigma.J`` to ``"auto"``: for a moving transition
-``MOVING_DEFAULTS`` (the balance layer on, the crossfade guess, sigma_J = 1000 m/s^3, sigma_P =
-0.1 m), for a still one the thesis's method (no layer, the thesis's guess, sigma_J = 100, sigma_P
-= 0.2).  ``sigma.P`` is "auto" too: at 0.2 m a moving transition's best clips stop with the
-pose 0.11-0.16 m off the goal on two of them (docs/moving.md), at 0.1 m the pose goal outweighs
-the velocity and jerk goals enough that the search keeps going towards it. Measured on walk ->
+Manifests default ``balance``, ``guess``, ``sigma.J`` and ``sigma.P`` to ``"auto"``: for a moving
+transition ``MOVING_DEFAULTS`` (the balance layer on, the crossfade guess, sigma_J = 1000 m/s^3,
+sigma_P = 0.05 m), for a still one the thesis's method (no layer, the thesis's guess, sigma_J =
+100, sigma_P = 0.2). Why sigma_P moves: at 0.2 m the best clips of RobotExpressive's walk ->
+idle stop at their first allowed frame with the pose 0.15 m off the goal (bringing the feet
+in takes a step, whose velocity and jerk cost more than the pose gains); at 0.05 m the pose goal
+wins (0.07-0.08 m; walk -> stand and the CMU walk improve too, docs/moving.md). Measured on walk ->
 crouch (docs/moving.md): without the layer and the crossfade guess every best clip falls; with
 them 3 of 3 stay up. sigma_J = 100 is calibrated on stand -> crouch; one simulated footstep's
 contact impacts alone make mu_J about 1e5-1e6 (m/s^3)^2, so at 100 every transition with a step
@@ -30,7 +31,7 @@ from pipeline.motion.guesses import CrossfadeGuess
 MOVING_SPEED = 0.25  # m/s, mean horizontal bone speed
 MOVING_SIGMA_J = 1000.0  # m/s^3
 STILL_SIGMA_J = 100.0  # m/s^3: the core default (Sigmas.J)
-MOVING_SIGMA_P = 0.1  # m
+MOVING_SIGMA_P = 0.05  # m
 STILL_SIGMA_P = 0.2  # m: the core default (Sigmas.P)
 
 

@@ -61,4 +61,4 @@ def test_a_transition_moves_when_either_end_does():
     assert defaults_for(still) == STILL_DEFAULTS
     assert defaults_for(out) == defaults_for(into) == MOVING_DEFAULTS
     assert STILL_DEFAULTS.balance is None and STILL_DEFAULTS.sigma_J == 100.0
-    assert STILL_DEFAULTS.sigma_P == 0.2 and MOVING_DEFAULTS.sigma_P == 0.1
+    assert STILL_DEFAULTS.sigma_P == 0.2 and MOVING_DEFAULTS.sigma_P == 0.05
