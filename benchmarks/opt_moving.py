@@ -44,8 +44,8 @@ def build_spec(a) -> TransitionSpec:
         source=ClipState(a.source, a.from_at, bm if "#" in a.source else ()),
         target=ClipState(a.target, a.to_at, bm if "#" in a.target else ()),
         root_offset=(a.forward, 0.0), control_points=a.K,
-        sigmas=Sigmas(P=a.sigma_P, R=a.sigma_R, V=a.sigma_V, J=a.sigma_J), balance=balance, guess=guess,
-        min_duration=a.min_duration)
+        sigmas=Sigmas(P=a.sigma_P, R=a.sigma_R, V=a.sigma_V, J=a.sigma_J), balance=balance,
+        guess=guess, min_duration=a.min_duration)
 
 
 def spec_key(spec, a) -> str:
