@@ -108,7 +108,7 @@ def make_parser() -> argparse.ArgumentParser:
     ap.add_argument("--forward", type=float, default=0.0)
     ap.add_argument("--sigma-R", type=float, default=math.inf)
     ap.add_argument("--sigma-J", type=float, default=1000.0)
-    ap.add_argument("--sigma-P", type=float, default=0.2)
+    ap.add_argument("--sigma-P", type=float, default=0.05)  # the moving default
     ap.add_argument("--sigma-V", type=float, default=0.4)
     ap.add_argument("--min-duration", type=float, default=0.3)
     ap.add_argument("-K", type=int, default=8)
