@@ -353,3 +353,22 @@ sigma = { J = 300, P = 0.25 }
     assert d[2]["sigma"]["J"] == 300.0 and d[2]["balance"] is False and "guess" in d[2]
     again = load(tmp_path, dumps_toml(to_dict(m)))
     assert [c.runs[0].spec for c in expand(again, "1")] == [c.runs[0].spec for c in expand(m, "1")]
+
+
+def test_sigma_p_auto_in_a_transition_overrides_the_defaults_value(tmp_path):
+    """[defaults] may set sigma P for every transition; a transition's P = "auto" takes the
+    moving default (0.05 m) back, one that sets nothing inherits the defaults' value."""
+    text = BASE[:BASE.index("[[schedules]]")].replace(
+        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    text = text.replace('sigma = { J = 50, R = "off" }', 'sigma = { P = 0.3 }') + """
+[[transitions]]
+from = "walk"
+to = "crouch"
+sigma = { P = "auto" }
+[[transitions]]
+from = "walk"
+to = "stand"
+"""
+    specs = {c.runs[0].transition: c.runs[0].spec for c in expand(load(tmp_path, text), "1")}
+    assert specs["walk-crouch"].sigmas.P == 0.05
+    assert specs["walk-stand"].sigmas.P == 0.3 and specs["stand-crouch"].sigmas.P == 0.3
