@@ -337,6 +337,9 @@ from = "walk"
 to = "stand"
 balance = false
 sigma = { J = 300, P = 0.25 }
+[[transitions]]
+from = "crouch"
+to = "walk"
 """
     m = load(tmp_path, text)
     specs = {c.runs[0].transition: c.runs[0].spec for c in expand(m, "1")}
@@ -349,7 +352,9 @@ sigma = { J = 300, P = 0.25 }
     assert (still.sigmas.P, moving.sigmas.P, fixed.sigmas.P) == (0.2, 0.05, 0.25)
     d = to_dict(m)["transitions"]
     assert d[0]["sigma"]["J"] == 100.0 and d[1]["sigma"]["J"] == 1000.0
-    assert [t["sigma"]["P"] for t in d] == [0.2, 0.05, 0.25]
+    assert [t["sigma"]["P"] for t in d] == [0.2, 0.05, 0.25, 0.2]  # into the walk: 0.2
+    into = specs["crouch-walk"]
+    assert (into.balance, into.sigmas.J, into.sigmas.P) == (MOVING_DEFAULTS.balance, 1000.0, 0.2)
     assert d[2]["sigma"]["J"] == 300.0 and d[2]["balance"] is False and "guess" in d[2]
     again = load(tmp_path, dumps_toml(to_dict(m)))
     assert [c.runs[0].spec for c in expand(again, "1")] == [c.runs[0].spec for c in expand(m, "1")]

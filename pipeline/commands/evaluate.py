@@ -30,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(f"--sigma-{name}", type=float, default=default,
                             help=f"sigma_{name} (inf switches the goal off; default {default})")
     parser.add_argument("--sigma-P", type=float, default=None,
-                        help="sigma_P, m (default auto: 0.2, or 0.05 for a moving transition)")
+                        help="sigma_P, m (default auto: 0.05 out of a moving state into a "
+                             "still one, else 0.2)")
     parser.add_argument("--sigma-J", type=float, default=None,
                         help="sigma_J (default auto: 100, or 1000 for a moving transition)")
     parser.add_argument("--balance", choices=("auto", "on", "off"), default="auto",

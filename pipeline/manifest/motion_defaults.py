@@ -2,8 +2,8 @@
 
 ``pipeline.motion.moving`` decides per transition whether it moves (its source or target
 state's bones move faster than 0.25 m/s on average) and what that means: moving transitions
-get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.05; still ones the
-thesis's method.
+get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.05 (0.2 into a
+moving target); still ones the thesis's method.
 After this, every ``RunSettings`` of a loaded manifest is concrete (no "auto" is left) and knows
 whether its transition moves, so the resolved manifest, run ids and specs spell out what ran; a
 still transition on the thesis's method has exactly the settings it had before these existed
@@ -22,9 +22,9 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
             source: str) -> TransitionDef:
     """``tr`` with its "auto" settings replaced by the motion's defaults."""
     s = tr.settings
-    from pipeline.motion.moving import MOVING_DEFAULTS, MOVING_SPEED, STILL_DEFAULTS, state_speed
+    from pipeline.motion.moving import MOVING_SPEED, choose, state_speed
 
-    moving = False
+    moves = []
     for name in (tr.source, tr.target):
         st = states[name]
         try:
@@ -32,8 +32,8 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
         except PipelineError as exc:
             raise ManifestError(f"cannot load clip: {exc}", field=f"states.{name}.clip",
                                 source=source) from None
-        moving = moving or speed > MOVING_SPEED
-    d = MOVING_DEFAULTS if moving else STILL_DEFAULTS
+        moves.append(speed > MOVING_SPEED)
+    d, moving = choose(*moves), any(moves)
     settings = replace(s, balance=d.balance if s.balance == AUTO else s.balance,
                        guess=d.guess if s.guess == AUTO else s.guess,
                        sigmas=_sigmas(s, d), jerk_auto=False, pose_auto=False, moving=moving)

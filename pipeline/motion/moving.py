@@ -5,13 +5,17 @@ A state *moves* when the mean horizontal speed of its bones (the state's body ve
 an in-place walk cycle too (its legs swing, about 0.5), a standing or crouching pose or an idle
 clip does not (below 0.01). A transition moves when its source or its target state does.
 
-Manifests default ``balance``, ``guess``, ``sigma.J`` and ``sigma.P`` to ``"auto"``: for a moving
-transition ``MOVING_DEFAULTS`` (the balance layer on, the crossfade guess, sigma_J = 1000 m/s^3,
-sigma_P = 0.05 m), for a still one the thesis's method (no layer, the thesis's guess, sigma_J =
-100, sigma_P = 0.2). Why sigma_P moves: at 0.2 m the best clips of RobotExpressive's walk ->
-idle stop at their first allowed frame with the pose 0.15 m off the goal (bringing the feet
-in takes a step, whose velocity and jerk cost more than the pose gains); at 0.05 m the pose goal
-wins (0.07-0.08 m; walk -> stand and the CMU walk improve too, docs/moving.md). Measured on walk ->
+Manifests default ``balance``, ``guess``, ``sigma.J`` and ``sigma.P`` to ``"auto"``: for a
+moving transition ``MOVING_DEFAULTS`` (the balance layer on, the crossfade guess, sigma_J = 1000
+m/s^3, sigma_P = 0.05 m), for a still one the thesis's method (no layer, the thesis's guess,
+sigma_J = 100, sigma_P = 0.2). A transition *into* a moving state (crouch -> walk) keeps sigma_P
+= 0.2 (``INTO_MOTION_DEFAULTS``): entering a walk the velocity goal matters as much as the pose,
+and at 0.05 m stand -> walk cut early in the pose with the body still slow (a velocity jump
+into the walk of 1.1-1.2 m/s against 0.7-0.8 at 0.2). Why sigma_P moves for the others: at 0.2
+m the best clips of RobotExpressive's walk -> idle stop at their first allowed frame with the
+pose 0.15 m off the goal (bringing the feet in takes a step, whose velocity and jerk cost more
+than the pose gains); at 0.05 m the pose goal wins (0.05-0.06 m; walk -> stand and the CMU walk
+improve too, docs/moving.md). Measured on walk ->
 crouch (docs/moving.md): without the layer and the crossfade guess every best clip falls; with
 them 3 of 3 stay up. sigma_J = 100 is calibrated on stand -> crouch; one simulated footstep's
 contact impacts alone make mu_J about 1e5-1e6 (m/s^3)^2, so at 100 every transition with a step
@@ -48,7 +52,16 @@ class MotionDefaults:
 
 MOVING_DEFAULTS = MotionDefaults(BalanceGains(), CrossfadeGuess(), MOVING_SIGMA_J,
                                  MOVING_SIGMA_P)
+INTO_MOTION_DEFAULTS = MotionDefaults(BalanceGains(), CrossfadeGuess(), MOVING_SIGMA_J,
+                                      STILL_SIGMA_P)
 STILL_DEFAULTS = MotionDefaults(None, None, STILL_SIGMA_J, STILL_SIGMA_P)
+
+
+def choose(source_moves: bool, target_moves: bool) -> MotionDefaults:
+    """The defaults of a transition whose source / target state moves (or not)."""
+    if target_moves:
+        return INTO_MOTION_DEFAULTS
+    return MOVING_DEFAULTS if source_moves else STILL_DEFAULTS
 
 
 @functools.lru_cache(maxsize=128)
@@ -71,11 +84,16 @@ def _kinematics(rig: str):
     return Kinematics(load_rig(rig), build_model(rig))
 
 
+def state_moves(spec, state) -> bool:
+    """True when one of the spec's clip states moves (``MOVING_SPEED``)."""
+    return state_speed(spec.rig, state.clip, state.at, state.bone_map,
+                       spec.velocity_window) > MOVING_SPEED
+
+
 def transition_moves(spec) -> bool:
     """True when the spec's source or target state moves (``MOVING_SPEED``)."""
-    return any(state_speed(spec.rig, s.clip, s.at, s.bone_map, spec.velocity_window)
-               > MOVING_SPEED for s in (spec.source, spec.target))
+    return state_moves(spec, spec.source) or state_moves(spec, spec.target)
 
 
 def defaults_for(spec) -> MotionDefaults:
-    return MOVING_DEFAULTS if transition_moves(spec) else STILL_DEFAULTS
+    return choose(state_moves(spec, spec.source), state_moves(spec, spec.target))

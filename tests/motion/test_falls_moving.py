@@ -6,7 +6,7 @@ import pytest
 from pipeline.motion import ClipState, TransitionSpec
 from pipeline.motion.falls import allowed_contacts, check_fall, hips_threshold
 from pipeline.motion.moving import (
-    MOVING_DEFAULTS, MOVING_SPEED, STILL_DEFAULTS, defaults_for, state_speed,
+    INTO_MOTION_DEFAULTS, MOVING_DEFAULTS, MOVING_SPEED, STILL_DEFAULTS, defaults_for, state_speed,
 )
 from pipeline.paths import project_root
 
@@ -59,6 +59,10 @@ def test_a_transition_moves_when_either_end_does():
     out = TransitionSpec(source=ClipState("walk", 0.8), target=ClipState("crouch", 0.0))
     into = TransitionSpec(source=ClipState("crouch", 0.0), target=ClipState("walk", 0.8))
     assert defaults_for(still) == STILL_DEFAULTS
-    assert defaults_for(out) == defaults_for(into) == MOVING_DEFAULTS
+    assert defaults_for(out) == MOVING_DEFAULTS
+    # into a moving target the pose goal stays at the core's 0.2 m (the velocity matters too)
+    assert defaults_for(into) == INTO_MOTION_DEFAULTS
+    assert INTO_MOTION_DEFAULTS.balance == MOVING_DEFAULTS.balance
+    assert (INTO_MOTION_DEFAULTS.sigma_J, INTO_MOTION_DEFAULTS.sigma_P) == (1000.0, 0.2)
     assert STILL_DEFAULTS.balance is None and STILL_DEFAULTS.sigma_J == 100.0
     assert STILL_DEFAULTS.sigma_P == 0.2 and MOVING_DEFAULTS.sigma_P == 0.05
