@@ -336,7 +336,10 @@ to = "crouch"
 from = "walk"
 to = "stand"
 balance = false
-sigma = { J = 300 }
+sigma = { J = 300, P = 0.25 }
+[[transitions]]
+from = "crouch"
+to = "walk"
 """
     m = load(tmp_path, text)
     specs = {c.runs[0].transition: c.runs[0].spec for c in expand(m, "1")}
@@ -346,8 +349,12 @@ sigma = { J = 300 }
         MOVING_DEFAULTS.balance, MOVING_DEFAULTS.guess, 1000.0)
     assert (fixed.balance, fixed.guess, fixed.sigmas.J) == (None, MOVING_DEFAULTS.guess, 300.0)
     assert math.isinf(moving.sigmas.R)
+    assert (still.sigmas.P, moving.sigmas.P, fixed.sigmas.P) == (0.2, 0.05, 0.25)
     d = to_dict(m)["transitions"]
     assert d[0]["sigma"]["J"] == 100.0 and d[1]["sigma"]["J"] == 1000.0
+    assert [t["sigma"]["P"] for t in d] == [0.2, 0.05, 0.25, 0.2]  # into the walk: 0.2
+    into = specs["crouch-walk"]
+    assert (into.balance, into.sigmas.J, into.sigmas.P) == (MOVING_DEFAULTS.balance, 1000.0, 0.2)
     assert d[2]["sigma"]["J"] == 300.0 and d[2]["balance"] is False and "guess" in d[2]
     again = load(tmp_path, dumps_toml(to_dict(m)))
     assert [c.runs[0].spec for c in expand(again, "1")] == [c.runs[0].spec for c in expand(m, "1")]
@@ -374,3 +381,22 @@ def test_warm_start_default_override_and_identity(tmp_path):
 def test_thesis_manifests_rerun_cold(case):
     m = load_manifest(manifests_dir() / "thesis" / f"case{case}.toml", check_clips=False)
     assert not any(t.warm_start for t in m.transitions)
+
+
+def test_sigma_p_auto_in_a_transition_overrides_the_defaults_value(tmp_path):
+    """[defaults] may set sigma P for every transition; a transition's P = "auto" takes the
+    moving default (0.05 m) back, one that sets nothing inherits the defaults' value."""
+    text = BASE[:BASE.index("[[schedules]]")].replace(
+        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    text = text.replace('sigma = { J = 50, R = "off" }', 'sigma = { P = 0.3 }') + """
+[[transitions]]
+from = "walk"
+to = "crouch"
+sigma = { P = "auto" }
+[[transitions]]
+from = "walk"
+to = "stand"
+"""
+    specs = {c.runs[0].transition: c.runs[0].spec for c in expand(load(tmp_path, text), "1")}
+    assert specs["walk-crouch"].sigmas.P == 0.05
+    assert specs["walk-stand"].sigmas.P == 0.3 and specs["stand-crouch"].sigmas.P == 0.3
