@@ -350,7 +350,11 @@ to = "walk"
     assert (fixed.balance, fixed.guess, fixed.sigmas.J) == (None, MOVING_DEFAULTS.guess, 300.0)
     assert math.isinf(moving.sigmas.R)
     assert (still.sigmas.P, moving.sigmas.P, fixed.sigmas.P) == (0.2, 0.05, 0.25)
+    # the foot-slip goal: on out of motion into a still target only
+    assert math.isinf(still.sigmas.S) and moving.sigmas.S == 0.3 and fixed.sigmas.S == 0.3
+    assert math.isinf(specs["crouch-walk"].sigmas.S)
     d = to_dict(m)["transitions"]
+    assert ["S" in t["sigma"] for t in d] == [False, True, True, False]
     assert d[0]["sigma"]["J"] == 100.0 and d[1]["sigma"]["J"] == 1000.0
     assert [t["sigma"]["P"] for t in d] == [0.2, 0.05, 0.25, 0.2]  # into the walk: 0.2
     into = specs["crouch-walk"]
@@ -381,6 +385,24 @@ def test_warm_start_default_override_and_identity(tmp_path):
 def test_thesis_manifests_rerun_cold(case):
     m = load_manifest(manifests_dir() / "thesis" / f"case{case}.toml", check_clips=False)
     assert not any(t.warm_start for t in m.transitions)
+
+
+def test_sigma_s_auto_off_and_explicit(tmp_path):
+    """sigma S: "auto" (the default) is 0.3 m/s out of motion into a still target; "off" or a
+    number is taken as written, and a still transition's run ids do not change."""
+    text = BASE[:BASE.index("[[schedules]]")].replace(
+        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    walk = '\n[[transitions]]\nfrom = "walk"\nto = "crouch"\n'
+    specs = lambda t: {c.runs[0].transition: c.runs[0].spec  # noqa: E731
+                       for c in expand(load(tmp_path, t), "1")}
+    auto = specs(text + walk)
+    off = specs(text + walk + 'sigma = { S = "off" }\n')
+    fixed = specs(text + walk + 'sigma = { S = 0.5 }\n')
+    assert auto["walk-crouch"].sigmas.S == 0.3 and fixed["walk-crouch"].sigmas.S == 0.5
+    assert math.isinf(off["walk-crouch"].sigmas.S)
+    assert auto["stand-crouch"] == off["stand-crouch"] and math.isinf(auto["stand-crouch"].sigmas.S)
+    e = error(tmp_path, text + walk + 'sigma = { S = "fast" }\n')
+    assert e.field == "transitions[1].sigma.S"
 
 
 def test_sigma_p_auto_in_a_transition_overrides_the_defaults_value(tmp_path):

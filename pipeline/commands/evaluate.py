@@ -40,8 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--guess", choices=("auto", "thesis", "crossfade"), default="auto",
                         help="the initial guess (default auto: the crossfade for a moving "
                              "transition)")
-    parser.add_argument("--sigma-S", type=float, default=math.inf,
-                        help="sigma_S, m/s: the optional foot-slip goal (default inf: off)")
+    parser.add_argument("--sigma-S", type=float, default=None,
+                        help="sigma_S, m/s: the optional foot-slip goal (default auto: 0.3 out "
+                             "of a moving state into a still one, else off; inf: off)")
 
 
 def _clip(ref: str, rig: str, option: str):
@@ -69,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
     at = args.from_at
     if at is None:
         at = min(1.0, source.duration)
-    sigmas = Sigmas(R=args.sigma_R, V=args.sigma_V, D=args.sigma_D,
-                    S=args.sigma_S)
+    sigmas = Sigmas(R=args.sigma_R, V=args.sigma_V, D=args.sigma_D)
     spec = TransitionSpec(source=ClipState(args.source, at), target=ClipState(args.target,
                           args.to_at), rig=args.rig, root_offset=tuple(args.offset),
                           heading=args.heading, sigmas=sigmas,
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _motion_settings(spec, args: argparse.Namespace):
-    """The spec with --balance, --guess, --sigma-J and --sigma-P applied ("auto":
+    """The spec with --balance, --guess, --sigma-J, --sigma-P and --sigma-S applied ("auto":
     pipeline.motion.moving)."""
     from dataclasses import replace
 
@@ -123,8 +123,9 @@ def _motion_settings(spec, args: argparse.Namespace):
     guess = {"auto": d.guess, "crossfade": CrossfadeGuess(), "thesis": None}[args.guess]
     j = d.sigma_J if args.sigma_J is None else args.sigma_J
     p = d.sigma_P if args.sigma_P is None else args.sigma_P
-    return replace(spec, balance=balance, guess=guess,
-                   sigmas=spec.sigmas.with_value("J", j).with_value("P", p))
+    s = d.sigma_S if args.sigma_S is None else args.sigma_S
+    return replace(spec, balance=balance, guess=guess, sigmas=spec.sigmas.with_value(
+        "J", j).with_value("P", p).with_value("S", s))
 
 
 def _f(v: float) -> str:

@@ -27,6 +27,8 @@ DEFAULT_FOOTSTEP_M = 0.4
 AUTO = "auto"  # balance, guess, sigma.J: chosen per transition (pipeline.motion.moving)
 
 
+AUTO_SIGMAS = frozenset({"J", "P", "S"})  # sigmas that may be "auto" (pipeline.motion.moving)
+
 @dataclass(frozen=True)
 class RunSettings:
     """Budget and goal settings of one transition (defaults, overridable per transition).
@@ -39,8 +41,8 @@ class RunSettings:
     balance: the balance feedback layer's gains (None = off); guess: the crossfade initial
     guess's parameters (None = the thesis's guess); either may be ``AUTO``: resolved per
     transition by ``pipeline.motion.moving`` (on for moving transitions), as is sigma_J when
-    ``jerk_auto`` (the manifest did not set sigma.J; ``sigmas.J`` then holds a placeholder),
-    and sigma_P when ``pose_auto`` (likewise for sigma.P).
+    the sigmas named in ``auto_sigmas`` (J, P, S: the manifest did not set them, or set them to
+    "auto"; ``sigmas`` then holds placeholders).
     """
 
     samples: int = 4000
@@ -54,8 +56,7 @@ class RunSettings:
     min_duration: float = DEFAULT_MIN_DURATION
     balance: BalanceGains | None | str = "auto"
     guess: CrossfadeGuess | None | str = "auto"
-    jerk_auto: bool = True
-    pose_auto: bool = True
+    auto_sigmas: frozenset[str] = AUTO_SIGMAS
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 
     def scaled(self, factor: float) -> "RunSettings":

@@ -36,11 +36,13 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
     d, moving = choose(*moves), any(moves)
     settings = replace(s, balance=d.balance if s.balance == AUTO else s.balance,
                        guess=d.guess if s.guess == AUTO else s.guess,
-                       sigmas=_sigmas(s, d), jerk_auto=False, pose_auto=False, moving=moving)
+                       sigmas=_sigmas(s, d), auto_sigmas=frozenset(), moving=moving)
     return replace(tr, settings=settings)
 
 
 def _sigmas(s, d):
-    """The settings' sigmas with the "auto" ones (J, P) replaced by the motion's defaults."""
-    sigmas = s.sigmas.with_value("J", d.sigma_J) if s.jerk_auto else s.sigmas
-    return sigmas.with_value("P", d.sigma_P) if s.pose_auto else sigmas
+    """The settings' sigmas with the "auto" ones (J, P, S) replaced by the motion's defaults."""
+    sigmas = s.sigmas
+    for n in sorted(s.auto_sigmas):
+        sigmas = sigmas.with_value(n, getattr(d, f"sigma_{n}"))
+    return sigmas

@@ -16,7 +16,7 @@ from pipeline.manifest.external import (
     check_sampler_options, resolve_clip_ref, resolve_file, sampler_option_names,
 )
 from pipeline.manifest.model import (
-    AUTO, DEFAULT_FOOTSTEP_M, SAMPLERS, SCHEDULE_SAMPLERS, SIGMA_PARAMS, SINGLE,
+    AUTO, AUTO_SIGMAS, DEFAULT_FOOTSTEP_M, SAMPLERS, SCHEDULE_SAMPLERS, SIGMA_PARAMS, SINGLE,
     UNSCHEDULED_SAMPLERS, VARY_PARAMS, Manifest, RunSettings, ScheduleDef, StateDef,
     TransitionDef,
 )
@@ -115,11 +115,11 @@ def _parse_export(t: Table) -> str:
 
 
 def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
-    sigmas, auto = base.sigmas, {"J": base.jerk_auto, "P": base.pose_auto}
+    sigmas, auto = base.sigmas, {n: n in base.auto_sigmas for n in sorted(AUTO_SIGMAS)}
     if t.has("sigma"):
         st = t.table("sigma")
         st.finish(Sigmas.NAMES)
-        for n in auto:  # sigma J and P may be "auto" (pipeline.motion.moving)
+        for n in auto:  # sigma J, P and S may be "auto" (pipeline.motion.moving)
             if st.has(n):
                 auto[n] = st.raw(n) == AUTO
         values = {n: getattr(sigmas, n) if auto.get(n) else
@@ -142,7 +142,7 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
         min_duration=t.number("min_duration", base.min_duration),
         balance=_parse_balance(t, base.balance),
         guess=_parse_guess(t, base.guess),
-        jerk_auto=auto["J"], pose_auto=auto["P"],
+        auto_sigmas=frozenset(n for n, on in auto.items() if on),
     )
     _check_min_duration(t, s)
     if s.random_samples > s.samples:

@@ -30,10 +30,10 @@ def settings_dict(s: RunSettings) -> dict[str, Any]:
     An unresolved "auto" (a RunSettings not from a loaded manifest) is written as such."""
     d = {"samples": s.samples, "random_samples": s.random_samples,
          "batch_size": s.batch_size, "control_points": s.control_points,
-         "sigma": {n: AUTO if (n == "J" and s.jerk_auto) or (n == "P" and s.pose_auto)
-                   else getattr(s.sigmas, n)
+         "sigma": {n: AUTO if n in s.auto_sigmas else getattr(s.sigmas, n)
                    for n in s.sigmas.NAMES
-                   if not (n in s.sigmas.OPTIONAL and getattr(s.sigmas, n) == math.inf)},
+                   if n in s.auto_sigmas
+                   or not (n in s.sigmas.OPTIONAL and getattr(s.sigmas, n) == math.inf)},
          "velocity_window": s.velocity_window, "head_penalty": s.head_penalty,
          "chest_penalty": s.chest_penalty, "min_duration": s.min_duration}
     for key, value, off in (("balance", s.balance, False), ("guess", s.guess, "thesis")):

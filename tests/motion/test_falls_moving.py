@@ -1,5 +1,7 @@
 """pipeline.motion.falls (did the clip fall) and pipeline.motion.moving (does it move)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -66,3 +68,5 @@ def test_a_transition_moves_when_either_end_does():
     assert (INTO_MOTION_DEFAULTS.sigma_J, INTO_MOTION_DEFAULTS.sigma_P) == (1000.0, 0.2)
     assert STILL_DEFAULTS.balance is None and STILL_DEFAULTS.sigma_J == 100.0
     assert STILL_DEFAULTS.sigma_P == 0.2 and MOVING_DEFAULTS.sigma_P == 0.05
+    assert MOVING_DEFAULTS.sigma_S == 0.3  # the foot-slip goal only out of motion
+    assert math.isinf(STILL_DEFAULTS.sigma_S) and math.isinf(INTO_MOTION_DEFAULTS.sigma_S)
