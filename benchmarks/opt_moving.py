@@ -44,7 +44,8 @@ def build_spec(a) -> TransitionSpec:
         source=ClipState(a.source, a.from_at, bm if "#" in a.source else ()),
         target=ClipState(a.target, a.to_at, bm if "#" in a.target else ()),
         root_offset=(a.forward, 0.0), control_points=a.K,
-        sigmas=Sigmas(P=a.sigma_P, R=a.sigma_R, V=a.sigma_V, J=a.sigma_J), balance=balance,
+        sigmas=Sigmas(P=a.sigma_P, R=a.sigma_R, V=a.sigma_V, J=a.sigma_J, S=a.sigma_S),
+        balance=balance,
         guess=guess, min_duration=a.min_duration)
 
 
@@ -110,6 +111,7 @@ def make_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sigma-J", type=float, default=1000.0)
     ap.add_argument("--sigma-P", type=float, default=0.05)  # the moving default
     ap.add_argument("--sigma-V", type=float, default=0.4)
+    ap.add_argument("--sigma-S", type=float, default=0.3)  # the moving default; inf: off
     ap.add_argument("--min-duration", type=float, default=0.3)
     ap.add_argument("-K", type=int, default=8)
     ap.add_argument("--balance", default="on")
@@ -130,7 +132,7 @@ def main() -> None:
     print(f"# {a.source}@{a.from_at} -> {a.target}@{a.to_at} K {a.K} balance {a.balance or 'off'}"
           f" guess {a.guess or 'thesis'} sampler {a.sampler} sigma0 {a.sigma0} samples "
           f"{a.samples} sJ {a.sigma_J} sR {a.sigma_R} sP {a.sigma_P} sV {a.sigma_V} "
-          f"min_duration {a.min_duration} forward {a.forward}", flush=True)
+          f"sS {a.sigma_S} min_duration {a.min_duration} forward {a.forward}", flush=True)
     rows = []
     for seed in map(int, a.seeds.split(",")):
         row = one_run(spec, a, seed)
