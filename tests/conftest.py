@@ -50,6 +50,41 @@ samplers = ["sequential", "independent"]
 """
 CURVE_KEYS = ["run_id", "index", "fitness", "best_so_far", "kind", "status"]
 
+# K = 5 and stand -> crouch (at 0.5 s): the initial guess (evaluated first in every run) beats
+# the hard cut by far, so its runs end ok with 12 samples and have a clip to export (the tiny
+# manifest's end no_transition, which export leaves without one; pipeline.motion.verdict)
+EXPORTING_MANIFEST = """
+name = "export-test"
+seed = 3
+[defaults]
+samples = 12
+random_samples = 4
+batch_size = 6
+control_points = 5
+[states.stand]
+clip = "stand"
+at = 1.0
+[states.crouch]
+clip = "crouch"
+at = 0.5
+[[transitions]]
+from = "stand"
+to = "crouch"
+"""
+
+
+@pytest.fixture(scope="session")
+def exporting_manifest_text() -> str:
+    """A one-transition manifest whose 12-sample runs end ok, with a clip to export."""
+    return EXPORTING_MANIFEST
+
+
+@pytest.fixture(scope="session")
+def build_run_dir():
+    """``build_run_dir(manifest_path, out)`` -> out: every job of the manifest run in this
+    process (chains carrying their sampler state, no Ray) and stored as the Ray driver does."""
+    return run_in_process
+
 
 @pytest.fixture(scope="session")
 def tiny_manifest_text() -> str:
@@ -115,3 +150,30 @@ def assert_curves_match(run_dir, reference) -> None:
     got = curves[CURVE_KEYS].astype({"kind": str, "status": str})
     want = reference.sort_values(["run_id", "index"]).reset_index(drop=True)[CURVE_KEYS]
     pd.testing.assert_frame_equal(got.reset_index(drop=True), want, check_dtype=False)
+
+
+def run_in_process(manifest_path, out):
+    """See the ``build_run_dir`` fixture."""
+    import pipeline
+    from pipeline.jobs import expand
+    from pipeline.manifest import fingerprint, load_manifest
+    from pipeline.runner import resolved_text, versions
+    from pipeline.runner.records import curve_columns, run_row
+    from pipeline.runner.worker import execute_run
+    from pipeline.store import RunStore
+
+    manifest = load_manifest(manifest_path)
+    fp = fingerprint(manifest, pipeline.__version__)
+    store = RunStore(out)
+    store.prepare(fp, resolved_text(manifest, fp), {"manifest": manifest.name, **versions()})
+    for chain in expand(manifest):
+        state = None
+        for job in chain.runs:
+            result, state = execute_run(job, state)
+            assert result.status in COMPLETED, result.reason
+            store.write_curves(job.schedule, job.sampler, job.run_id, curve_columns(job, result))
+            best = store.write_best(job.run_id, result.best_x)
+            store.record_run(run_row(job, result, best_path=best, checkpoint_path="",
+                                     cluster_cpus=1))
+    store.flush()
+    return out

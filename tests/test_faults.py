@@ -209,31 +209,10 @@ def test_a_damaged_file_is_found_and_repaired(kind, how, ray_embedded, reference
     assert main(["check", str(out)]) == 0, capsys.readouterr().out
 
 
-# stand -> crouch (at 0.5 s) with K = 5: the initial guess beats the hard cut, so there is a
-# clip to export (the tiny manifest's runs end no_transition, which export leaves without one)
-EXPORTING_MANIFEST = """
-name = "export-fault"
-seed = 3
-[defaults]
-samples = 12
-random_samples = 4
-batch_size = 6
-control_points = 5
-[states.stand]
-clip = "stand"
-at = 1.0
-[states.crouch]
-clip = "crouch"
-at = 0.5
-[[transitions]]
-from = "stand"
-to = "crouch"
-"""
-
-
-def test_a_damaged_export_is_found_and_rewritten(ray_embedded, tmp_path, capsys):
+def test_a_damaged_export_is_found_and_rewritten(ray_embedded, tmp_path, capsys,
+                                                 exporting_manifest_text):
     manifest = tmp_path / "m.toml"
-    manifest.write_text(EXPORTING_MANIFEST)
+    manifest.write_text(exporting_manifest_text)
     out = tmp_path / "run"
     assert main(["run", str(manifest), "--out", str(out), "--no-report"]) == 0
     glb = next((out / "clips").rglob("transition.glb"))

@@ -17,26 +17,7 @@ import pytest
 
 DATA = Path(__file__).resolve().parents[2] / "examples" / "clips"
 
-# K = 5 and stand -> crouch: the initial guess (evaluated first in every run) beats the hard cut
-# by far, so both runs end ok with 12 samples and have a clip to export (pipeline.motion.verdict)
-RUN_MANIFEST = """
-name = "export-test"
-seed = 3
-[defaults]
-samples = 12
-random_samples = 4
-batch_size = 6
-control_points = 5
-[states.stand]
-clip = "stand"
-at = 1.0
-[states.crouch]
-clip = "crouch"
-at = 0.5
-[[transitions]]
-from = "stand"
-to = "crouch"
-[[transitions]]
+TURN = """[[transitions]]
 name = "turn"
 from = "stand"
 to = "crouch"
@@ -45,38 +26,19 @@ root_offset = [0.2, 0.1]
 """
 
 
-def build_run_dir(manifest_path: Path, out: Path) -> Path:
-    """Run every job of the manifest in this process and store it like the Ray driver does."""
-    import pipeline
-    from pipeline.jobs import expand
-    from pipeline.manifest import fingerprint, load_manifest
-    from pipeline.runner import resolved_text, versions
-    from pipeline.runner.records import run_row
-    from pipeline.motion.verdict import COMPLETED
-    from pipeline.runner.worker import execute_run
-    from pipeline.store import RunStore
-
-    manifest = load_manifest(manifest_path)
-    fp = fingerprint(manifest, pipeline.__version__)
-    store = RunStore(out)
-    store.prepare(fp, resolved_text(manifest, fp), {"manifest": manifest.name, **versions()})
-    for chain in expand(manifest):
-        state = None
-        for job in chain.runs:
-            result, state = execute_run(job, state)
-            assert result.status in COMPLETED, result.reason
-            best = store.write_best(job.run_id, result.best_x)
-            store.record_run(run_row(job, result, best_path=best, checkpoint_path="",
-                                     cluster_cpus=1))
-    return out
+@pytest.fixture(scope="session")
+def run_manifest_text(exporting_manifest_text) -> str:
+    """The shared exporting manifest (tests/conftest.py) plus its transition turned 45 degrees
+    and moved (0.2, 0.1) m ("turn")."""
+    return exporting_manifest_text + TURN
 
 
 @pytest.fixture(scope="session")
-def run_dir(tmp_path_factory) -> Path:
+def run_dir(tmp_path_factory, build_run_dir, run_manifest_text) -> Path:
     """A finished two-transition run directory (stand -> crouch in place, and "turn": the same
     turned 45 degrees and moved (0.2, 0.1) m), not yet exported."""
     root = tmp_path_factory.mktemp("export-run")
-    (root / "m.toml").write_text(RUN_MANIFEST)
+    (root / "m.toml").write_text(run_manifest_text)
     return build_run_dir(root / "m.toml", root / "run")
 
 

@@ -132,11 +132,9 @@ def test_clip_info_command(capsys):
     assert "the file's animations: Dance" in capsys.readouterr().err
 
 
-def test_a_transition_whose_clip_file_vanished_is_skipped(tmp_path, capsys):
+def test_a_transition_whose_clip_file_vanished_is_skipped(tmp_path, capsys, build_run_dir):
     from pipeline.export.bvh import write_bvh
     from pipeline.clips import load_clip
-
-    from .conftest import build_run_dir
 
     write_bvh(load_clip("crouch"), tmp_path / "crouch.bvh")
     (tmp_path / "m.toml").write_text("""
@@ -186,11 +184,10 @@ def test_metrics_of_the_exported_clip_equal_the_reports(exported, run_dir):
         assert getattr(got, name) == pytest.approx(value, rel=2e-3, abs=1e-3, nan_ok=True), name
 
 
-def test_a_transition_with_no_transition_exports_only_a_marker(tmp_path, capsys):
+def test_a_transition_with_no_transition_exports_only_a_marker(tmp_path, capsys,
+                                                              build_run_dir):
     """8 samples (K = 2) on stand -> crouch one footstep ahead find nothing above the hard cut:
     no clip is written (stale ones of an earlier export go), only the marker sidecar."""
-    from .conftest import build_run_dir
-
     (tmp_path / "m.toml").write_text("""
 name = "none"
 [defaults]

@@ -11,8 +11,6 @@ from pipeline.cli import main
 from pipeline.export.variants import export_variants, variant_rows
 from pipeline.store import load_runs
 
-from .conftest import build_run_dir
-
 SWEEP = """
 name = "variants-test"
 seed = 4
@@ -40,7 +38,7 @@ NAMES = ["sigma.J=200", "sigma.J=110", "sigma.J=65"]
 
 
 @pytest.fixture(scope="module")
-def sweep_dir(tmp_path_factory):
+def sweep_dir(tmp_path_factory, build_run_dir):
     root = tmp_path_factory.mktemp("variants")
     (root / "m.toml").write_text(SWEEP)
     return build_run_dir(root / "m.toml", root / "run")
@@ -108,12 +106,10 @@ def test_the_report_shows_the_variants_side_by_side(sweep_dir):
     (folder / "sigma.J=5.json").unlink()
 
 
-def test_no_variants_no_section(tmp_path):
+def test_no_variants_no_section(tmp_path, build_run_dir, run_manifest_text):
     from reports import render_report
 
-    from .conftest import RUN_MANIFEST
-
-    (tmp_path / "m.toml").write_text(RUN_MANIFEST.replace("[[transitions]]\nname = \"turn\"",
+    (tmp_path / "m.toml").write_text(run_manifest_text.replace("[[transitions]]\nname = \"turn\"",
                                                           "[[transitions]]\nname = \"x\""))
     run_dir = build_run_dir(tmp_path / "m.toml", tmp_path / "run")
     assert export_variants(run_dir).exported == []

@@ -56,34 +56,8 @@ class Tags(HTMLParser):
             a.get(k.replace("_", "-")) == v for k, v in attrs.items())]
 
 
-def build_run_dir(manifest: Path, out: Path) -> Path:
-    """Every job of the manifest run in this process and stored as the Ray driver does."""
-    import pipeline
-    from pipeline.jobs import expand
-    from pipeline.manifest import fingerprint, load_manifest
-    from pipeline.runner import resolved_text, versions
-    from pipeline.runner.records import curve_columns, run_row
-    from pipeline.runner.worker import execute_run
-    from pipeline.store import RunStore
-
-    m = load_manifest(manifest)
-    fp = fingerprint(m, pipeline.__version__)
-    store = RunStore(out)
-    store.prepare(fp, resolved_text(m, fp), {"manifest": m.name, **versions()})
-    for chain in expand(m):
-        for job in chain.runs:
-            result, _ = execute_run(job, None)
-            assert result.status in ("ok", "no_transition"), result.reason
-            store.write_curves(job.schedule, job.sampler, job.run_id, curve_columns(job, result))
-            best = store.write_best(job.run_id, result.best_x)
-            store.record_run(run_row(job, result, best_path=best, checkpoint_path="",
-                                     cluster_cpus=1))
-    store.flush()
-    return out
-
-
 @pytest.fixture(scope="module")
-def graph_report(tmp_path_factory):
+def graph_report(tmp_path_factory, build_run_dir):
     from pipeline.export import export_run
     from reports import render_report
 
