@@ -25,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from pipeline.bench.progress import progress_printer
 from pipeline.paths import manifests_dir
 
 
@@ -43,18 +44,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report", action="store_true", help="also render the report")
 
 
-def _progress():
-    last = [0.0]
-
-    def report(p) -> None:
-        now = time.monotonic()
-        if now - last[0] >= 30.0:
-            last[0] = now
-            print(f"  runs {p.runs_done}/{p.runs_total}, {p.evals_done:,}/{p.evals_total:,} "
-                  f"evaluations, {p.evals_per_s:.0f}/s", flush=True)
-    return report
-
-
 def measure(manifest, out: Path, *, workers: int | None, address: str | None) -> dict:
     """Run ``manifest`` into ``out``; the numbers of the last JSON line (before projection)."""
     from pipeline.runner import run_manifest
@@ -62,7 +51,7 @@ def measure(manifest, out: Path, *, workers: int | None, address: str | None) ->
     from pipeline.store import load_runs
 
     summary = run_manifest(manifest, out, address=address, workers=workers, force=True,
-                           progress_fn=_progress())
+                           progress_fn=progress_printer())
     if summary.runs_failed:
         print(f"  {summary.runs_failed} run(s) failed, first: {summary.failures[0][2]}")
     runs = load_runs(out)

@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from pipeline.bench import budgets as bd
+from pipeline.bench.progress import progress_printer
 from pipeline.paths import manifests_dir
 
 DISTINCT_SAMPLERS = ("independent", "cma", "random")
@@ -134,19 +135,6 @@ def run_dir(args: argparse.Namespace, manifest) -> Path:
     return parent / f"{budget}x{manifest.repeats}-{tag}"
 
 
-def _progress():
-    last = [0.0]
-
-    def report(p) -> None:
-        now = time.monotonic()
-        if now - last[0] >= 30.0:
-            last[0] = now
-            eta = f"{p.eta_s / 60:.0f} min" if p.eta_s < float("inf") else "?"
-            print(f"  runs {p.runs_done}/{p.runs_total}, {p.evals_done:,}/{p.evals_total:,} "
-                  f"evaluations, {p.evals_per_s:.0f}/s, ETA {eta}", flush=True)
-    return report
-
-
 def run(args: argparse.Namespace) -> int:
     from pipeline.runner import run_manifest
     from pipeline.samplers import DEFAULT_SAMPLER
@@ -161,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
           f"{len(manifest.samplers)} samplers x {manifest.repeats} seeds x {budget} evaluations "
           f"-> {out}", flush=True)
     t0 = time.monotonic()
-    summary = run_manifest(manifest, out, workers=args.workers, progress_fn=_progress())
+    summary = run_manifest(manifest, out, workers=args.workers, progress_fn=progress_printer())
     wall = time.monotonic() - t0
     runs, curves = load_runs(out), load_curves(out)
     rows = bd.budget_rows(runs, curves, grid, options=json.dumps(manifest.sampler_options))

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.bench import budgets as bd
+from pipeline.bench.progress import progress_printer
 from pipeline.paths import manifests_dir
 
 EDITS = ("sigma_J", "footsteps")
@@ -107,19 +108,6 @@ def mean_curve(run_dir: Path, budget: int) -> tuple[np.ndarray, list[str]]:
     return np.mean(stack, axis=0), [str(w or "") for w in runs.warm_from]
 
 
-def _progress(label: str):
-    last = [time.monotonic()]
-
-    def report(p) -> None:
-        now = time.monotonic()
-        if now - last[0] >= 60.0:
-            last[0] = now
-            eta = f"{p.eta_s / 60:.0f} min" if p.eta_s < float("inf") else "?"
-            print(f"  {label}: runs {p.runs_done}/{p.runs_total}, {p.evals_done:,}/"
-                  f"{p.evals_total:,} evaluations, {p.evals_per_s:.1f}/s, ETA {eta}", flush=True)
-    return report
-
-
 def run(args: argparse.Namespace) -> int:
     from pipeline.runner import run_manifest
     from pipeline.runner.cluster import ray_session
@@ -137,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
             for e in EDITS for kind in ("warm", "cold")]
         for name, manifest, edit in phases:
             out = root / name if edit is None else _copy_of(root / "base", root / name)
-            summary = run_manifest(manifest, out, progress_fn=_progress(name))
+            summary = run_manifest(manifest, out, progress_fn=progress_printer(name, every_s=60.0))
             evaluations += summary.evaluations
             if summary.interrupted or summary.runs_failed:
                 print(f"{name}: {summary.runs_failed} run(s) failed or interrupted; run the "
