@@ -53,7 +53,8 @@ treatments of the last part of the clip (``END_TREATMENTS``):
      the guard's height change are faded in over the window's first ``RAMP_TIME`` (the IK's
      solution for the simulated feet is not the simulated leg, so the first frame would jump).
 
-The last frame is the goal pose exactly. Times in s, positions in m, angles in rad.
+The last frame is the goal pose exactly. The ``planted`` end then lifts the whole clip above
+the ground (``pipeline.motion.ground_lift``). Times in s, positions in m, angles in rad.
 """
 
 from __future__ import annotations
@@ -203,7 +204,7 @@ def _plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.n
             out[k, 2] += step
             dz[k] += step
     if np.any(dz):
-        smooth = _envelope(dz, GUARD_SMOOTHING)
+        smooth = envelope(dz, GUARD_SMOOTHING)
         for k in frames:
             q = base[k].copy()
             q[2] += smooth[k]
@@ -222,7 +223,7 @@ def _raise_above(solver: LegSolver, sim: np.ndarray, out: np.ndarray,
     for k in frames:
         dz[k] = max(0.0, min(0.0, solver.lowest_point(sim[k])) - solver.lowest_point(out[k]))
     if np.any(dz > 1e-6):
-        out[:, 2] += _envelope(dz, GUARD_SMOOTHING) * np.isin(np.arange(len(out)), frames)
+        out[:, 2] += envelope(dz, GUARD_SMOOTHING) * np.isin(np.arange(len(out)), frames)
 
 
 def _ramp_in(solver: LegSolver, base: np.ndarray, out: np.ndarray, times: np.ndarray,
@@ -252,7 +253,7 @@ def _shortfall(solver: LegSolver, paths, q: np.ndarray, goals) -> float:
     return short
 
 
-def _envelope(dz: np.ndarray, half: int) -> np.ndarray:
+def envelope(dz: np.ndarray, half: int) -> np.ndarray:
     """``dz`` (F,) smoothed without shrinking it: the raises (> 0) through a moving maximum,
     the lowerings (< 0) through a moving minimum, each over +-``half`` frames, then a
     triangular filter of the same half-width (which stays within the moving extreme)."""

@@ -85,6 +85,11 @@ def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = 
             goal, W = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
         out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
                           ground_velocity=planted, hold_feet=planted, window=W)
+        if planted:  # no body below the ground, ever (soft contacts let landings sink)
+            from pipeline.motion.ground_lift import lift_above_ground
+            from pipeline.motion.leg_ik import solver_for
+
+            out = lift_above_ground(solver_for(problem.rig.name), out)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
              "anchor": anchor, "end": end}
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)

@@ -1,0 +1,63 @@
+"""pipeline.motion.ground_lift: the planted end's clip never goes below the ground."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.clips import load_clip
+from pipeline.motion.ground_lift import LIFT_SMOOTHING, end_taper, lift_above_ground
+from pipeline.motion.leg_ik import solver_for
+
+RIG = "humanoid30"
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return solver_for(RIG)
+
+
+@pytest.fixture(scope="module")
+def stand():
+    return load_clip("stand", rig=RIG).sample(1.0)
+
+
+def _sinking(solver, stand, depth: float, n: int = 31) -> np.ndarray:
+    """A hand-made clip of a standing pose whose middle frames (a landing) sink ``depth`` m
+    below where the pose stands on the floor (a smooth dip)."""
+    q = np.repeat(stand[None], n, axis=0).astype(float)
+    q[:, 2] -= solver.lowest_point(stand)  # the pose's lowest point exactly on the floor
+    q[:, 2] -= depth * np.sin(np.linspace(0, np.pi, n)) ** 8
+    return q
+
+
+def test_no_interior_frame_is_left_below_the_ground(solver, stand):
+    frames = _sinking(solver, stand, 0.013)
+    assert min(solver.lowest_point(q) for q in frames) < -0.012
+    out = lift_above_ground(solver, frames)
+    lows = np.array([solver.lowest_point(q) for q in out])
+    assert lows[LIFT_SMOOTHING:-LIFT_SMOOTHING].min() >= -1e-9  # raises never made smaller
+    assert lows.min() > -0.005
+    np.testing.assert_array_equal(out[[0, -1]], frames[[0, -1]])  # source and goal poses kept
+    np.testing.assert_array_equal(out[:, [0, 1]], frames[:, [0, 1]])  # only heights change
+    np.testing.assert_array_equal(out[:, 3:], frames[:, 3:])
+
+
+def test_the_lift_is_smooth(solver, stand):
+    out = lift_above_ground(solver, frames := _sinking(solver, stand, 0.013))
+    lift = out[:, 2] - frames[:, 2]
+    # no step between neighbouring frames larger than a smooth 13 mm bump allows
+    assert np.abs(np.diff(lift)).max() < 0.005
+    assert np.abs(np.diff(lift, n=2)).max() < 0.003
+
+
+def test_a_clip_above_the_ground_is_unchanged(solver, stand):
+    frames = _sinking(solver, stand, -0.01)  # a hop: everything above the floor
+    assert lift_above_ground(solver, frames) is frames
+
+
+def test_end_taper():
+    w = end_taper(21, 5)
+    assert w[0] == 0.0 and w[-1] == 0.0 and np.all(w[5:16] == 1.0)
+    assert np.all(np.diff(w[:6]) >= 0) and np.all(w >= 0) and np.all(w <= 1)
+    assert end_taper(3, 5).tolist() == [0.0, 1.0, 0.0]
