@@ -33,8 +33,9 @@ class Sigmas:
 
     P, R: metres; V: m/s; J: m/s^3 (``goals.JERK_UNIT``); D: collision units.
     S: m/s, the optional foot-slip goal (``goals.foot_slip``; not in the thesis): off (inf)
-    unless a manifest sets it; an optional goal that is off is left out of the run's identity
-    (``OPTIONAL``), so runs without it keep their ids, seeds and results.
+    here; manifests default it to "auto" (``pipeline.motion.moving``: 0.3 m/s out of motion
+    into a still target, off otherwise); an optional goal that is off is left out of the run's
+    identity (``OPTIONAL``), so runs without it keep their ids, seeds and results.
     Defaults: with P = R = 0.2 m, standing still (cutting at the first frame) scores well below
     the initial guess on stand -> crouch, so the landscape rewards actually reaching the goal;
     0.3 m (the thesis's mid-range) let "do nothing" win there.
