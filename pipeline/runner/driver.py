@@ -231,9 +231,19 @@ def _close(store: RunStore, reader: "_BoardReader | None", failing: bool) -> Non
 
 
 def _cancel(pending: dict) -> None:
-    for sub in pending.values():
-        for ref in (sub.out_ref, sub.state_ref):
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:  # already finished or lost: nothing to cancel
-                pass
+    """Cancel the tasks still running, each once (its two return refs are one task) and none
+    that has already returned: Ray 2.x aborts the driver when a cancellation races with the
+    task's own reply ("Check failed: it != submissible_tasks_.end()", ray-project/ray#54798),
+    which cancelling a task twice, or one that is finishing, invites."""
+    refs = list(pending)
+    if not refs:
+        return
+    try:
+        _, running = ray.wait(refs, num_returns=len(refs), timeout=0)
+    except Exception:  # Ray is going down: nothing to cancel
+        return
+    for ref in running:
+        try:
+            ray.cancel(ref, force=True)
+        except Exception:  # already finished or lost: nothing to cancel
+            pass
