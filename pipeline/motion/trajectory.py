@@ -72,27 +72,34 @@ def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = 
     goal = end_pose(problem, sim.qpos[-1], anchor)
     if end == "linear":
         out = linear_end(frames, times, goal)
+    elif end == "planted":
+        out = planted_end_frames(problem, sim, times, goal, place=anchor == "achieved")
     else:
         from pipeline.motion.end_treatment import inertialize
 
-        planted, W = end == "planted", None
-        if planted and anchor == "achieved":  # the goal pose stands on the planted foot
-            from pipeline.motion.end_treatment import sim_frames
-            from pipeline.motion.leg_ik import solver_for
-            from pipeline.motion.placement import planted_end
-
-            solver = solver_for(problem.rig.name)
-            goal, W = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
-        out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
-                          ground_velocity=planted, hold_feet=planted, window=W)
-        if planted:  # no body below the ground, ever (soft contacts let landings sink)
-            from pipeline.motion.ground_lift import lift_above_ground
-            from pipeline.motion.leg_ik import solver_for
-
-            out = lift_above_ground(solver_for(problem.rig.name), out)
+        out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
              "anchor": anchor, "end": end}
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)
+
+
+def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, *,
+                       place: bool = True) -> np.ndarray:
+    """The ``"planted"`` end (F, 7 + J): the goal pose placed on the simulation's planted foot
+    (``placement``; not with ``place`` False: the "goal" anchor), the offset inertialized with the feet held and the root's ground velocity
+    brought to the goal's, then the whole clip lifted above the ground (``ground_lift``: the
+    soft contacts let landings sink)."""
+    from pipeline.motion.end_treatment import inertialize, sim_frames
+    from pipeline.motion.ground_lift import lift_above_ground
+    from pipeline.motion.leg_ik import solver_for
+    from pipeline.motion.placement import planted_end
+
+    solver, window = solver_for(problem.rig.name), None
+    if place:
+        goal, window = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
+    out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
+                      ground_velocity=True, hold_feet=True, window=window)
+    return lift_above_ground(solver, out)
 
 
 def simulated_frames(sim: Clip, fps: float) -> tuple[np.ndarray, np.ndarray]:
