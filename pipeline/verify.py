@@ -24,7 +24,7 @@ import pyarrow.parquet as pq
 
 from pipeline.atomic import READ_ERRORS, file_digest, is_temp_name
 from pipeline.lock import describe_owner, read_owner
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 from pipeline.store import RunStore, read_runs_table, store_files
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 
 from reports.style import sampler_sort_key
 

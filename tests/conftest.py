@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -21,9 +21,18 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(skip)
 
 
+@pytest.fixture(scope="session")
+def stand_crouch():
+    """The quickstart's stand -> crouch problem, built once per test session."""
+    from pipeline.motion import ClipState, TransitionSpec, build_problem
+
+    return build_problem(TransitionSpec(source=ClipState("stand", 1.0),
+                                        target=ClipState("crouch", 0.0)))
+
+
 # ------------------------------------------------------------------ pipeline end-to-end helpers
 # The tiny manifest tests the pipeline's mechanics: 24 samples find nothing better than a hard
-# cut on this transition, so its runs end ``no_transition`` (pipeline.motion.verdict), which
+# cut on this transition, so its runs end ``no_transition`` (pipeline.motion.run_status), which
 # stores curves, best vectors and sampler states exactly like ``ok``.
 TINY_MANIFEST = """
 name = "tiny"
@@ -52,7 +61,7 @@ CURVE_KEYS = ["run_id", "index", "fitness", "best_so_far", "kind", "status"]
 
 # K = 5 and stand -> crouch (at 0.5 s): the initial guess (evaluated first in every run) beats
 # the hard cut by far, so its runs end ok with 12 samples and have a clip to export (the tiny
-# manifest's end no_transition, which export leaves without one; pipeline.motion.verdict)
+# manifest's end no_transition, which export leaves without one; pipeline.motion.run_status)
 EXPORTING_MANIFEST = """
 name = "export-test"
 seed = 3

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.cli import main
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 from pipeline.store import load_curves, load_runs
 
 START_TIMEOUT_S = 60

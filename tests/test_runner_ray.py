@@ -10,7 +10,7 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.manifest import load_manifest
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 from pipeline.paths import builtin_clips_dir
 from pipeline.runner import run_manifest
 from pipeline.store import CURVES_SCHEMA, RUNS_SCHEMA, load_curves, load_runs

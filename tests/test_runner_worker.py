@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.jobs import expand
 from pipeline.manifest import load_manifest
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 from pipeline.paths import builtin_clips_dir
 from pipeline.runner.plan import plan
 from pipeline.runner.records import curve_columns, run_row

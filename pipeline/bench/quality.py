@@ -31,7 +31,7 @@ QUICK = {"samples": 16, "random_samples": 8, "batch_size": 8}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pipeline.motion.end_treatment import END_TREATMENTS
+    from pipeline.clipend.inertialize import END_TREATMENTS
     from pipeline.samplers import DEFAULT_SAMPLER, SAMPLER_NAMES
 
     parser.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=SAMPLER_NAMES,

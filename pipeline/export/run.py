@@ -6,14 +6,14 @@ schedule steps and samplers) is chosen. Its problem is rebuilt from the run dire
 ``spec_json`` is the fallback when the ids differ, e.g. after a version change), its best vector
 ``best/<run_id>.npy`` is simulated again, and ``transition_clip`` cuts and blends it so the
 clip ends exactly on the target's pose, with the end treatment the manifest's ``[export] end``
-names (``--end`` overrides it; ``pipeline.motion.end_treatment``). Written, atomically, to
+names (``--end`` overrides it; ``pipeline.clipend.inertialize``). Written, atomically, to
 ``clips/<transition>/``:
 
 - ``transition.glb``, ``transition.bvh``: the transition (formats as asked);
 - ``preview.glb``, ``preview.bvh``: source tail + transition + target head (``preview.py``);
 - ``transition.json``: the sidecar (``sidecar.py``).
 
-A transition whose runs all ended ``no_transition`` (``pipeline.motion.verdict``: the best is
+A transition whose runs all ended ``no_transition`` (``pipeline.motion.run_status``: the best is
 no better than a hard cut) gets no clip at all: its folder holds only ``transition.json`` with
 ``"status": "no_transition"`` and the reason (clip files of an earlier export are removed), so a
 studio's import script sees why there is nothing to import instead of a 0-frame "transition".
@@ -94,7 +94,7 @@ def best_rows(runs) -> tuple[dict[str, dict], list[tuple[str, str]]]:
 
 def best_no_transition(group) -> dict | None:
     """The highest-fitness ``no_transition`` row of one transition's runs (None if none)."""
-    from pipeline.motion.verdict import RUN_NO_TRANSITION
+    from pipeline.motion.run_status import RUN_NO_TRANSITION
 
     rows = group[group.status == RUN_NO_TRANSITION]
     if rows.empty:
@@ -141,7 +141,7 @@ def export_end(run_dir: str | Path) -> str:
     loading any clip; the default when the manifest does not say (an older run directory)."""
     import tomllib
 
-    from pipeline.motion.end_treatment import DEFAULT_END, END_TREATMENTS
+    from pipeline.clipend.inertialize import DEFAULT_END, END_TREATMENTS
 
     try:
         data = tomllib.loads((Path(run_dir) / "manifest.resolved.toml").read_text())
@@ -160,7 +160,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
     manifest's). Raises StoreError when ``run_dir`` is not a run directory.
     """
-    from pipeline.motion.end_treatment import END_TREATMENTS
+    from pipeline.clipend.inertialize import END_TREATMENTS
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)
@@ -199,7 +199,7 @@ def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple
     from pipeline.export.sidecar import sidecar
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.motion.trajectory import transition_clip
+    from pipeline.clipend.clip import transition_clip
     from pipeline.store import atomic_write_bytes
 
     spec = specs.get(row["run_id"]) or spec_from_json(row["spec_json"])

@@ -11,7 +11,7 @@ Keys (all times in seconds, lengths in metres unless named otherwise)::
     clip: {fps, frames, duration, rig, clamped_deg, end}, preview: {source_tail_s, transition_s,
     target_head_s}, files: {kind: file name}, frames: {glb, bvh, bvh_units_per_metre}
 
-plus ``status: "ok"``. A transition that found no transition (``pipeline.motion.verdict``) has
+plus ``status: "ok"``. A transition that found no transition (``pipeline.motion.run_status``) has
 no clip, and its sidecar is only: schema, package_version, transition, status
 ("no_transition"), reason, run_id, sampler, fitness, goal_parts, files ({}).
 

@@ -115,7 +115,7 @@ def _export_variant(run_dir: Path, folder: Path, transition: str, name: str, row
     from pipeline.export.sidecar import sidecar
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.motion.trajectory import transition_clip
+    from pipeline.clipend.clip import transition_clip
     from pipeline.store import atomic_write_bytes
 
     spec = specs.get(row["run_id"]) or spec_from_json(row["spec_json"])

@@ -141,7 +141,7 @@ class Manifest:
     sampler_options: tuple[tuple[str, float], ...] = ()
     description: str = ""
     scale: float = 1.0
-    export_end: str = "planted"  # [export] end: the clip's end treatment (end_treatment.py)
+    export_end: str = "planted"  # [export] end: the clip's end treatment (pipeline/clipend/inertialize.py)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
 

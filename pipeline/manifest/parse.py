@@ -103,8 +103,8 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
 
 
 def _parse_export(t: Table) -> str:
-    """``[export] end``: the exported clip's end treatment (``pipeline.motion.end_treatment``)."""
-    from pipeline.motion.end_treatment import DEFAULT_END, END_TREATMENTS
+    """``[export] end``: the exported clip's end treatment (``pipeline.clipend.inertialize``)."""
+    from pipeline.clipend.inertialize import DEFAULT_END, END_TREATMENTS
 
     t.finish(("end",))
     end = t.string("end", DEFAULT_END, expected=" or ".join(f'"{e}"' for e in END_TREATMENTS))

@@ -235,7 +235,7 @@ class TransitionProblem:
         """The zero-length transition: eq. 8.14 with the cut at the first frame, the start state
         itself (whatever min_duration says). It does not depend on x: it is what a thesis run
         (min_duration = 0) scores for any sample cut at i_max = 0, the "do nothing" baseline a
-        run's best must beat to count as a transition (``pipeline.motion.verdict``)."""
+        run's best must beat to count as a transition (``pipeline.motion.run_status``)."""
         return self._score_at(self._core.first_frame(), first=0, last=0)
 
     def _score_at(self, r: Rollout, *, first: int, last: int | None = None) -> EvalResult:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import ray
 
 from pipeline.jobs import Chain, RunJob
-from pipeline.motion.verdict import COMPLETED, RUN_NO_TRANSITION
+from pipeline.motion.run_status import COMPLETED, RUN_NO_TRANSITION
 from pipeline.runner.plan import WorkItem, plan
 from pipeline.runner.progress import ProgressFn, ProgressTracker
 from pipeline.runner.records import curve_columns, failed_outcome, run_row
@@ -33,7 +33,7 @@ TICK_S = 0.5
 class RunSummary:
     """How a ``run_chains`` call ended. ``failures``: (run_id, transition, reason) of failed
     runs; ``no_transition``: the same for runs that ran but found no transition (not failures:
-    ``pipeline.motion.verdict``)."""
+    ``pipeline.motion.run_status``)."""
 
     runs_total: int
     runs_skipped: int = 0

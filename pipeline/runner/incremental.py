@@ -35,7 +35,7 @@ from pipeline.atomic import READ_ERRORS
 from pipeline.errors import StoreError
 from pipeline.jobs import Chain, with_warm_start
 from pipeline.manifest.model import Manifest
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 from pipeline.runner import warmstart
 from pipeline.runner.warmstart import WarmStart
 

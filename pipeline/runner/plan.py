@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from pipeline.jobs import Chain, RunJob
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from pipeline.errors import StoreError
 from pipeline.jobs import Chain, spec_dict, spec_from_json, with_warm_start
 from pipeline.manifest.model import CHAINED_SAMPLERS, Manifest
 from pipeline.manifest.resolved import identity
-from pipeline.motion.verdict import COMPLETED
+from pipeline.motion.run_status import COMPLETED
 
 PROBLEM_FIELDS = ("rig", "source", "target", "control_points", "environment")
 GOAL_FIELDS = ("sigmas", "root_offset", "heading", "head_penalty", "chest_penalty",

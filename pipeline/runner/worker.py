@@ -162,9 +162,9 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
 
 
 def _verdict(problem, job: RunJob, best: dict) -> tuple[str, str]:
-    """``pipeline.motion.verdict.judge`` for transition problems; other problems (a factory's
+    """``pipeline.motion.run_status.judge`` for transition problems; other problems (a factory's
     test landscapes) have no hard cut and stay "ok"."""
-    from pipeline.motion.verdict import RUN_OK, judge
+    from pipeline.motion.run_status import RUN_OK, judge
 
     hard_cut = getattr(problem, "hard_cut", None)
     if hard_cut is None:

@@ -16,7 +16,7 @@ from pipeline.export import export_run
 from pipeline.export.preview import clamp_to_limits
 from pipeline.jobs import spec_from_json
 from pipeline.motion import build_problem
-from pipeline.motion.trajectory import transition_clip
+from pipeline.clipend.clip import transition_clip
 from pipeline.rig import load_rig
 from pipeline.store import load_runs
 

@@ -132,7 +132,7 @@ def test_unknown_rig_suggests_the_nearest():
 
 def test_transition_clip_ends_on_the_goal_pose(stand_crouch):
     from pipeline.clips import heading_of
-    from pipeline.motion.trajectory import transition_clip
+    from pipeline.clipend.clip import transition_clip
 
     x = stand_crouch.initial_guess()
     goal = stand_crouch.goal.state.qpos

@@ -5,7 +5,7 @@ Module-scoped fixtures (kept here rather than in a conftest.py, so this folder a
 top-level ``conftest`` module next to the others): one run of a 2-value sigma.J sweep,
 sequential vs independent, 2 repeats, 40 samples per run (8 runs); stand -> crouch in place
 with K = 5, whose initial guess beats the hard cut, so every run ends ok
-(pipeline.motion.verdict). About 25 s on 2 cores, most of it Ray's start-up.
+(pipeline.motion.run_status). About 25 s on 2 cores, most of it Ray's start-up.
 """
 
 from __future__ import annotations

@@ -4,13 +4,13 @@ The simulation stops near, not on, the goal pose; the clip must end exactly on i
 treatments of the last part of the clip (``END_TREATMENTS``):
 
 - ``"linear"``: the thesis's (8.3, DESIGN §7): the last ``BLEND_TIME`` = 0.2 s blended
-  linearly, in joint space, onto the goal pose (``trajectory.linear_end``). It keeps the
+  linearly, in joint space, onto the goal pose (``clip.linear_end``). It keeps the
   position continuous but not the velocity, and a body that fell 17 cm short is dragged there
   in 0.2 s, feet and all.
 - ``"planted"`` (default): ``"inertialize"`` below, with these changes (made by
-  ``trajectory.clip_of_rollout`` through ``placement.planted_end`` and the keyword options):
+  ``clip.clip_of_rollout`` through ``placement.planted_end`` and the keyword options):
   the goal pose is placed where its anchor foot stands exactly on the simulation's planted
-  foot when the window starts (``pipeline.motion.placement``: no step for that foot, the
+  foot when the window starts (``pipeline.clipend.placement``: no step for that foot, the
   root's ground offset a weight shift); the window is given (``window``), sized from the
   offset to that placement; feet planted when the window starts are held there
   (``hold_feet``, step 4); the IK and the guard fade in over ``RAMP_TIME`` (step 5); and the
@@ -54,7 +54,7 @@ treatments of the last part of the clip (``END_TREATMENTS``):
      solution for the simulated feet is not the simulated leg, so the first frame would jump).
 
 The last frame is the goal pose exactly. The ``planted`` end then lifts the whole clip above
-the ground (``pipeline.motion.ground_lift``). Times in s, positions in m, angles in rad.
+the ground (``pipeline.clipend.ground``). Times in s, positions in m, angles in rad.
 """
 
 from __future__ import annotations
@@ -62,8 +62,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pipeline.motion.leg_ik import LegSolver, solver_for
-from pipeline.motion.placement import heading_change, pivot_corner, yaw_turn
+from pipeline.clipend.leg_ik import LegSolver, solver_for
+from pipeline.clipend.placement import heading_change, pivot_corner, yaw_turn
 
 END_TREATMENTS = ("inertialize", "planted", "linear")
 DEFAULT_END = "planted"

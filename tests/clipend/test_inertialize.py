@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from pipeline.clips import Clip, load_clip
-from pipeline.motion import end_treatment as et
-from pipeline.motion.leg_ik import MAX_REACH, knee_angle, solver_for
-from pipeline.motion.trajectory import end_pose, linear_end, simulated_frames, transition_clip
+from pipeline.clipend import inertialize as et
+from pipeline.clipend.leg_ik import MAX_REACH, knee_angle, solver_for
+from pipeline.clipend.clip import end_pose, linear_end, simulated_frames, transition_clip
 
 RIG = "humanoid30"
 

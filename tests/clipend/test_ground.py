@@ -1,4 +1,4 @@
-"""pipeline.motion.ground_lift: the planted end's clip never goes below the ground."""
+"""pipeline.clipend.ground: the planted end's clip never goes below the ground."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.clips import load_clip
-from pipeline.motion.ground_lift import LIFT_SMOOTHING, end_taper, lift_above_ground
-from pipeline.motion.leg_ik import solver_for
+from pipeline.clipend.ground import LIFT_SMOOTHING, end_taper, lift_above_ground
+from pipeline.clipend.leg_ik import solver_for
 
 RIG = "humanoid30"
 

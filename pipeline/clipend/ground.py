@@ -6,7 +6,7 @@ frame or a few, and the exported clip would show it (DESIGN §14 asks for at mos
 frame but the first (the source's pose, the seam into the clip) and the last (the goal's pose,
 which the clip must end on exactly) is raised by the depth of its lowest point below z = 0;
 the raises are smoothed over +-``LIFT_SMOOTHING`` frames without being made smaller
-(``end_treatment.envelope``) and faded to zero towards both ends, so the lift adds no kink of
+(``inertialize.envelope``) and faded to zero towards both ends, so the lift adds no kink of
 its own. Only heights change: ground-plane motion, and so foot sliding, stays the
 simulation's. Positions in m.
 """
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.motion.end_treatment import envelope, hermite5
-from pipeline.motion.leg_ik import LegSolver
+from pipeline.clipend.inertialize import envelope, hermite5
+from pipeline.clipend.leg_ik import LegSolver
 
 LIFT_SMOOTHING = 5  # frames either side (1/6 s at 30 Hz)
 

@@ -1,10 +1,10 @@
-"""``pipeline.motion.verdict.judge``: when a run's best is no transition, and why."""
+"""``pipeline.motion.run_status.judge``: when a run's best is no transition, and why."""
 
 import math
 
 import pytest
 
-from pipeline.motion.verdict import RUN_NO_TRANSITION, RUN_OK, judge
+from pipeline.motion.run_status import RUN_NO_TRANSITION, RUN_OK, judge
 
 
 def best(fitness=0.2, t_max=0.5, i_max=30, status="ok"):

@@ -4,10 +4,10 @@ The cut trajectory (simulated frames up to i_max) resampled at the export frame 
 treated so the clip ends exactly on the target clip's frame at its enter time (``end``):
 
 - ``"planted"`` (default): ``"inertialize"`` onto the goal pose placed on the foot the
-  simulation planted (``pipeline.motion.placement``), the root's ground velocity inertialized
+  simulation planted (``pipeline.clipend.placement``), the root's ground velocity inertialized
   too, so the clip enters the target at the target's speed;
 - ``"inertialize"``: the remaining offset decays with continuous velocity and planted
-  feet stay planted (``pipeline.motion.end_treatment``, issue 12), at the "achieved" anchor,
+  feet stay planted (``pipeline.clipend.inertialize``, issue 12), at the "achieved" anchor,
   the root's ground velocity the simulation's;
 - ``"linear"``: the thesis's: the last ``BLEND_TIME`` seconds blended linearly into the goal
   pose (kept for the thesis manifests and for comparison).
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.clips.clip import Clip, quat_slerp
-from pipeline.motion.end_treatment import DEFAULT_END, check_end
+from pipeline.clipend.inertialize import DEFAULT_END, check_end
 
 BLEND_TIME = 0.2  # s
 
@@ -75,7 +75,7 @@ def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = 
     elif end == "planted":
         out = planted_end_frames(problem, sim, times, goal, place=anchor == "achieved")
     else:
-        from pipeline.motion.end_treatment import inertialize
+        from pipeline.clipend.inertialize import inertialize
 
         out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
@@ -87,12 +87,12 @@ def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, 
                        place: bool = True) -> np.ndarray:
     """The ``"planted"`` end (F, 7 + J): the goal pose placed on the simulation's planted foot
     (``placement``; not with ``place`` False: the "goal" anchor), the offset inertialized with the feet held and the root's ground velocity
-    brought to the goal's, then the whole clip lifted above the ground (``ground_lift``: the
+    brought to the goal's, then the whole clip lifted above the ground (``ground``: the
     soft contacts let landings sink)."""
-    from pipeline.motion.end_treatment import inertialize, sim_frames
-    from pipeline.motion.ground_lift import lift_above_ground
-    from pipeline.motion.leg_ik import solver_for
-    from pipeline.motion.placement import planted_end
+    from pipeline.clipend.inertialize import inertialize, sim_frames
+    from pipeline.clipend.ground import lift_above_ground
+    from pipeline.clipend.leg_ik import solver_for
+    from pipeline.clipend.placement import planted_end
 
     solver, window = solver_for(problem.rig.name), None
     if place:

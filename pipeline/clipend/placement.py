@@ -1,7 +1,7 @@
 """Where the clip's last frame stands on the ground: the "planted" placement (issue 12).
 
 The clip ends exactly on the target's pose, turned as the goal transform turns it. Its ground
-position (x, y) is a choice (``trajectory.ANCHORS``):
+position (x, y) is a choice (``clip.ANCHORS``):
 
 - ``"achieved"``: the simulated root's x, y at the cut. The goal pose's feet then stand
   wherever that root puts them, often 0.2-0.3 m from the simulated feet, so the end has to take
@@ -11,7 +11,7 @@ position (x, y) is a choice (``trajectory.ANCHORS``):
   is within ``CONTACT_HEIGHT`` of the ground at the cut (the one the weight is on), matched at
   its front inner sole corner (the corner the end turns it about, ``pivot_corner``) where the
   end window starts (``planted_end``; the end holds the foot there). That foot needs no step;
-  the other steps (or slides, if it moves under ``end_treatment.STEP_MIN``) by the difference
+  the other steps (or slides, if it moves under ``inertialize.STEP_MIN``) by the difference
   between the two poses' stances only, and the root's ground offset becomes a weight shift over
   the planted foot, decayed by the end treatment like every other offset. Matching both feet on
   average instead was measured: both feet then step or slide, 1.4-11x the jerk of the one-foot
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.motion.leg_ik import LegSolver
+from pipeline.clipend.leg_ik import LegSolver
 
 CONTACT_HEIGHT = 0.02  # m: a foot this close to the ground is planted (as reports.metrics)
 
@@ -96,7 +96,7 @@ def planted_placement(solver: LegSolver, cut_q: np.ndarray, goal_q: np.ndarray, 
     (pw, rw), (pg, rg) = solver.foot_frame(where, leg), solver.foot_frame(goal, leg)
     c = pivot_corner(solver, leg, pw, rw, np.asarray(where[:2]))
     # the corner the foot turns about stands where it stood: a foot that only changes its
-    # heading turns about it without sliding (end_treatment._FootPath)
+    # heading turns about it without sliding (inertialize._FootPath)
     goal[:2] += (pw + rw @ c)[:2] - (pg + rg @ c)[:2]
     return goal
 
@@ -106,8 +106,8 @@ def planted_end(solver: LegSolver, frames: np.ndarray, times: np.ndarray,
     """The "planted" end's goal pose (7 + J,) and window (s) for the simulated motion
     ``frames`` (F, 7 + J) at ``times`` (F,) s ending near ``goal_q`` (7 + J,): placed on the
     anchor foot at the cut to size the window, then on that foot where the window starts (the
-    end holds a foot planted there, ``end_treatment.inertialize(hold_feet=True)``)."""
-    from pipeline.motion.end_treatment import _bone_offset, window_length
+    end holds a foot planted there, ``inertialize.inertialize(hold_feet=True)``)."""
+    from pipeline.clipend.inertialize import _bone_offset, window_length
 
     T = float(times[-1])
     first = planted_placement(solver, frames[-1], goal_q)

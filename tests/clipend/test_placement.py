@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from pipeline.clips import Clip, load_clip
-from pipeline.motion import end_treatment as et
-from pipeline.motion.leg_ik import solver_for
-from pipeline.motion.placement import (anchor_foot, pivot_corner, planted_end, planted_feet,
+from pipeline.clipend import inertialize as et
+from pipeline.clipend.leg_ik import solver_for
+from pipeline.clipend.placement import (anchor_foot, pivot_corner, planted_end, planted_feet,
                                        planted_placement)
-from pipeline.motion.trajectory import end_pose, simulated_frames, transition_clip
+from pipeline.clipend.clip import end_pose, simulated_frames, transition_clip
 
 RIG = "humanoid30"
 
@@ -124,7 +124,7 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
 
 
 def test_pivot_corner_is_the_front_inner_sole_corner(solver, crouch):
-    from pipeline.motion.placement import heading_change, yaw_turn
+    from pipeline.clipend.placement import heading_change, yaw_turn
 
     for leg in solver.legs:
         p, r = solver.foot_frame(crouch, leg)
