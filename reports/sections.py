@@ -79,7 +79,7 @@ def overview_table(views: list[TransitionView]) -> str:
             "penetration m", "jump into target m/s"]
     return (table(head, rows, numeric=(2, 3, 5, 6, 7), row_attrs=attrs, cls="overview-table")
             + '<p class="caption">Worst first. Metrics: the physics clip as exported vs the '
-            'crossfade (lower is better). <i>Ship</i>: the DESIGN §14 verdict (physics better: '
+            'crossfade (lower is better). <i>Ship</i>: the shipping verdict (physics better: '
             'every target met; crossfade better: the physics clip beats the crossfade on none '
             'of sliding, penetration and the jump into the target; mixed otherwise).</p>')
 
@@ -178,7 +178,7 @@ def _metrics_block(v: TransitionView) -> str:
         attrs.append({"metric": attr, "physics": repr(float(a)), "crossfade": repr(float(b)),
                       "unblended": repr(float(s))})
     failed = [c for c in checks(phys, cross, sim, n_frames=v.n_frames) if not c.ok]
-    why = ("every DESIGN §14 target met" if not failed else "missed: " + "; ".join(
+    why = ("every shipping target met" if not failed else "missed: " + "; ".join(
         f"{esc(c.name)} {c.value:.3g} &gt; {c.limit:.3g}" for c in failed))
     head = (f'<p class="limit" data-kind="verdict" data-verdict="{esc(v.verdict)}">Ship: '
             f'{_verdict_pill(v.verdict)} <span class="unit">({why})</span></p>')

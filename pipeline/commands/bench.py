@@ -14,7 +14,7 @@ BENCHMARKS: dict[str, str] = {
     "sampler": "samplers on synthetic and real landscapes; ask+tell cost",
     "scaling": "pipeline evaluations/s with 1 and 2 Ray workers",
     "optimizer": "the samplers on the real physics: best fitness by budget, per transition",
-    "quality": "exported clips vs the crossfade on the shipping targets (DESIGN §14)",
+    "quality": "exported clips vs the crossfade on the shipping targets (docs/design.md)",
     "graph": "a whole transition graph at reduced scale: evals/s, idle share, full projection",
     "retune": "warm vs cold re-runs of an edited stand -> crouch (sigma_J, footsteps)",
 }
