@@ -189,7 +189,7 @@ def test_ready_manifests_validate(rel):
 
 
 def test_studio_graph_is_every_pair_of_eight_states_with_the_default_sampler():
-    from pipeline.samplers import DEFAULT_SAMPLER
+    from pipeline.defaults import SAMPLER as DEFAULT_SAMPLER
 
     m = load_manifest(manifests_dir() / "studio-graph.toml")
     assert len(m.states) >= 8 and len(m.transitions) == len(m.states) * (len(m.states) - 1)
@@ -323,8 +323,10 @@ def test_balance_and_guess_settings(tmp_path):
 
 def test_auto_settings_follow_the_motion(tmp_path):
     """Still transitions keep the thesis's method; moving ones get the layer, the crossfade
-    guess and sigma_J 1000 (pipeline.motion.moving), unless the manifest says otherwise."""
-    from pipeline.motion.moving import MOVING_DEFAULTS
+    guess and sigma_J 1000 (pipeline.defaults), unless the manifest says otherwise."""
+    from pipeline.defaults import DEFAULTS, OUT_OF_MOTION
+
+    MOVING_DEFAULTS = DEFAULTS[OUT_OF_MOTION]
 
     text = BASE[:BASE.index("[[schedules]]")].replace(
         '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')

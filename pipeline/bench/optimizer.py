@@ -137,7 +137,7 @@ def run_dir(args: argparse.Namespace, manifest) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.runner import run_manifest
-    from pipeline.samplers import DEFAULT_SAMPLER
+    from pipeline.defaults import SAMPLER as DEFAULT_SAMPLER
     from pipeline.store import load_curves, load_runs
 
     manifest = bench_manifest(args)

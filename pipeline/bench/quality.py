@@ -2,7 +2,7 @@
 
 Runs ``manifests/bench-quality.toml`` (stand -> crouch one footstep forward, walk -> crouch,
 crouch -> stand, stand -> walk; 4000 samples, 3 seeds, the sampler ``--sampler``, default
-``pipeline.samplers.DEFAULT_SAMPLER``) through the real pipeline (``run_manifest`` on Ray,
+``pipeline.defaults.SAMPLER``) through the real pipeline (``run_manifest`` on Ray,
 then ``export_run`` exactly as ``run`` exports) into a run directory under ``runs/`` (so an
 interrupted bench resumes), then measures every transition's exported clip as the report
 does (``reports.transitions.build_motion``): the unblended physics, the exported physics and
@@ -32,7 +32,8 @@ QUICK = {"samples": 16, "random_samples": 8, "batch_size": 8}
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from pipeline.clipend.inertialize import END_TREATMENTS
-    from pipeline.samplers import DEFAULT_SAMPLER, SAMPLER_NAMES
+    from pipeline.defaults import SAMPLER as DEFAULT_SAMPLER
+    from pipeline.samplers import SAMPLER_NAMES
 
     parser.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=SAMPLER_NAMES,
                         help=f"the sampler of every run (default {DEFAULT_SAMPLER})")

@@ -9,6 +9,9 @@ from __future__ import annotations
 import argparse
 import math
 
+from pipeline import defaults as policy
+from pipeline.motion.spec import Sigmas
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--from", dest="source", default="stand",
@@ -24,25 +27,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--heading", type=float, default=0.0, help="goal heading change, deg")
     parser.add_argument("--control-points", type=int, default=5)
     parser.add_argument("--min-duration", type=float, default=None, metavar="S",
-                        help="shortest transition, s: the cut is searched from there on "
-                             "(default 0.3; 0 = the thesis's cut over every frame)")
-    for name, default in (("R", 0.2), ("V", 0.4), ("D", 1.0)):
-        parser.add_argument(f"--sigma-{name}", type=float, default=default,
-                            help=f"sigma_{name} (inf switches the goal off; default {default})")
-    parser.add_argument("--sigma-P", type=float, default=None,
-                        help="sigma_P, m (default auto: 0.05 out of a moving state into a "
-                             "still one, else 0.2)")
-    parser.add_argument("--sigma-J", type=float, default=None,
-                        help="sigma_J (default auto: 100, or 1000 for a moving transition)")
-    parser.add_argument("--balance", choices=("auto", "on", "off"), default="auto",
-                        help="the balance feedback layer (default auto: on for a moving "
-                             "transition; docs/moving.md)")
-    parser.add_argument("--guess", choices=("auto", "thesis", "crossfade"), default="auto",
-                        help="the initial guess (default auto: the crossfade for a moving "
-                             "transition)")
-    parser.add_argument("--sigma-S", type=float, default=None,
-                        help="sigma_S, m/s: the optional foot-slip goal (default auto: 0.3 out "
-                             "of a moving state into a still one, else off; inf: off)")
+                        help=f"shortest transition, s: the cut is searched from there on "
+                             f"(default {policy.MIN_DURATION:g}; 0 = the thesis's cut over every "
+                             f"frame)")
+    units = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
+    for name in Sigmas.NAMES:
+        what = " (the optional foot-slip goal)" if name in Sigmas.OPTIONAL else ""
+        parser.add_argument(f"--sigma-{name}", type=float, default=None,
+                            help=f"sigma_{name}{', ' + units[name] if units[name] else ''}{what}; "
+                                 f"inf switches the goal off (default {_sigma_default(name)})")
+    parser.add_argument("--balance", choices=(policy.AUTO, "on", "off"), default=policy.AUTO,
+                        help=f"the balance feedback layer (default {policy.auto_text('balance')}"
+                             f"; docs/moving.md)")
+    parser.add_argument("--guess", choices=(policy.AUTO, "thesis", "crossfade"),
+                        default=policy.AUTO,
+                        help=f"the initial guess (default {policy.auto_text('guess')})")
+
+
+def _sigma_default(name: str) -> str:
+    """A sigma's default for help: the policy's value, or what "auto" gives per case."""
+    if name in policy.AUTO_SIGMAS:
+        return policy.auto_text(f"sigma.{name}")
+    return policy.format_value(f"sigma.{name}", getattr(policy.BASE_SIGMAS, name))
 
 
 def _clip(ref: str, rig: str, option: str):
@@ -60,7 +66,7 @@ def _clip(ref: str, rig: str, option: str):
 def run(args: argparse.Namespace) -> int:
     from pipeline.errors import ConfigError
     from pipeline.limits import MAX_CONTROL_POINTS
-    from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
+    from pipeline.motion import ClipState, TransitionSpec, build_problem
 
     if not 1 <= args.control_points <= MAX_CONTROL_POINTS:
         raise ConfigError(f"expected 1 .. {MAX_CONTROL_POINTS}, got {args.control_points}",
@@ -70,13 +76,11 @@ def run(args: argparse.Namespace) -> int:
     at = args.from_at
     if at is None:
         at = min(1.0, source.duration)
-    sigmas = Sigmas(R=args.sigma_R, V=args.sigma_V, D=args.sigma_D)
     spec = TransitionSpec(source=ClipState(args.source, at), target=ClipState(args.target,
                           args.to_at), rig=args.rig, root_offset=tuple(args.offset),
-                          heading=args.heading, sigmas=sigmas,
-                          control_points=args.control_points,
-                          **({} if args.min_duration is None else
-                             {"min_duration": args.min_duration}))
+                          heading=args.heading, control_points=args.control_points,
+                          min_duration=(policy.MIN_DURATION if args.min_duration is None
+                                        else args.min_duration))
     spec = _motion_settings(spec, args)
     sigmas = spec.sigmas
     problem = build_problem(spec)
@@ -110,22 +114,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _motion_settings(spec, args: argparse.Namespace):
-    """The spec with --balance, --guess, --sigma-J, --sigma-P and --sigma-S applied ("auto":
-    pipeline.motion.moving)."""
+    """The spec with the sigmas, --balance and --guess resolved by the defaults policy
+    (``pipeline.defaults``: an option left unset is "auto")."""
     from dataclasses import replace
 
     from pipeline.motion.balance import BalanceGains
     from pipeline.motion.guesses import CrossfadeGuess
-    from pipeline.motion.moving import defaults_for
 
-    d = defaults_for(spec)
-    balance = {"auto": d.balance, "on": BalanceGains(), "off": None}[args.balance]
-    guess = {"auto": d.guess, "crossfade": CrossfadeGuess(), "thesis": None}[args.guess]
-    j = d.sigma_J if args.sigma_J is None else args.sigma_J
-    p = d.sigma_P if args.sigma_P is None else args.sigma_P
-    s = d.sigma_S if args.sigma_S is None else args.sigma_S
-    return replace(spec, balance=balance, guess=guess, sigmas=spec.sigmas.with_value(
-        "J", j).with_value("P", p).with_value("S", s))
+    motion = policy.classify(spec.rig, spec.source, spec.target, spec.velocity_window)
+    sigmas = {n: getattr(args, f"sigma_{n}") for n in Sigmas.NAMES}
+    r = policy.resolve(
+        motion, sigmas={n: policy.AUTO if v is None else v for n, v in sigmas.items()},
+        balance={"on": BalanceGains(), "off": None}.get(args.balance, policy.AUTO),
+        guess={"crossfade": CrossfadeGuess(), "thesis": None}.get(args.guess, policy.AUTO))
+    return replace(spec, balance=r.balance, guess=r.guess, sigmas=r.sigmas)
 
 
 def _f(v: float) -> str:

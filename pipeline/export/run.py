@@ -141,14 +141,15 @@ def export_end(run_dir: str | Path) -> str:
     loading any clip; the default when the manifest does not say (an older run directory)."""
     import tomllib
 
-    from pipeline.clipend.inertialize import DEFAULT_END, END_TREATMENTS
+    from pipeline.clipend.inertialize import END_TREATMENTS
+    from pipeline.defaults import END
 
     try:
         data = tomllib.loads((Path(run_dir) / "manifest.resolved.toml").read_text())
     except (OSError, ValueError):
-        return DEFAULT_END
-    end = data.get("export", {}).get("end", DEFAULT_END) if isinstance(data, dict) else ""
-    return end if end in END_TREATMENTS else DEFAULT_END
+        return END
+    end = data.get("export", {}).get("end", END) if isinstance(data, dict) else ""
+    return end if end in END_TREATMENTS else END
 
 
 def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,

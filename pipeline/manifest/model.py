@@ -9,25 +9,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from pipeline import defaults as policy
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
-from pipeline.motion.spec import DEFAULT_MIN_DURATION, Environment, Sigmas
-from pipeline.samplers.registry import DEFAULT_SAMPLER, SAMPLER_NAMES
+from pipeline.motion.spec import Environment, Sigmas
+from pipeline.samplers.registry import SAMPLER_NAMES
 
 SINGLE = "single"  # the pseudo-schedule of a transition no schedule covers (reserved name)
 SAMPLERS = SAMPLER_NAMES
-# what a transition no schedule covers runs when the manifest names no sampler (the winner of
-# `bench optimizer`); a schedule without `samplers` runs the thesis's chained sampler
-UNSCHEDULED_SAMPLERS = (DEFAULT_SAMPLER,)
-SCHEDULE_SAMPLERS = ("sequential",)
+# what a transition no schedule covers runs when the manifest names no sampler, and what a
+# schedule without `samplers` runs (pipeline.defaults)
+UNSCHEDULED_SAMPLERS = (policy.SAMPLER,)
+SCHEDULE_SAMPLERS = (policy.SCHEDULE_SAMPLER,)
 CHAINED_SAMPLERS = ("sequential", "restart-best", "cma-warm")  # carry state from step to step
 SIGMA_PARAMS = tuple(f"sigma.{n}" for n in Sigmas.NAMES)
 VARY_PARAMS = SIGMA_PARAMS + ("heading", "root_offset.forward", "root_offset.left", "footsteps")
 DEFAULT_FOOTSTEP_M = 0.4
-AUTO = "auto"  # balance, guess, sigma.J: chosen per transition (pipeline.motion.moving)
+AUTO = policy.AUTO  # balance, guess and AUTO_SIGMAS: chosen per transition (pipeline.defaults)
+AUTO_SIGMAS = frozenset(policy.AUTO_SIGMAS)  # the sigmas that may be "auto"
 
-
-AUTO_SIGMAS = frozenset({"J", "P", "S"})  # sigmas that may be "auto" (pipeline.motion.moving)
 
 @dataclass(frozen=True)
 class RunSettings:
@@ -40,22 +40,22 @@ class RunSettings:
     shortest transition (s): the cut is searched from there on (0 = the thesis's method);
     balance: the balance feedback layer's gains (None = off); guess: the crossfade initial
     guess's parameters (None = the thesis's guess); either may be ``AUTO``: resolved per
-    transition by ``pipeline.motion.moving`` (on for moving transitions), as is sigma_J when
-    the sigmas named in ``auto_sigmas`` (J, P, S: the manifest did not set them, or set them to
-    "auto"; ``sigmas`` then holds placeholders).
+    transition by the defaults policy (``pipeline.defaults``), as are the sigmas named in
+    ``auto_sigmas`` (``AUTO_SIGMAS`` the manifest did not set, or set to "auto"; ``sigmas``
+    then holds placeholders). Unset values are the policy's.
     """
 
     samples: int = 4000
     random_samples: int = 250
     batch_size: int = 32
     control_points: int = 5
-    sigmas: Sigmas = field(default_factory=Sigmas)
+    sigmas: Sigmas = policy.BASE_SIGMAS
     velocity_window: float = 0.2
     head_penalty: float = 1.0
     chest_penalty: float = 1.0
-    min_duration: float = DEFAULT_MIN_DURATION
-    balance: BalanceGains | None | str = "auto"
-    guess: CrossfadeGuess | None | str = "auto"
+    min_duration: float = policy.MIN_DURATION
+    balance: BalanceGains | None | str = AUTO
+    guess: CrossfadeGuess | None | str = AUTO
     auto_sigmas: frozenset[str] = AUTO_SIGMAS
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 
@@ -85,6 +85,8 @@ class TransitionDef:
     warm_start: a re-run of this transition with changed goals, into a run directory that holds
     an earlier run of it with a chained sampler, starts from that run's last sampler state
     (``pipeline.runner.warmstart``); not part of any run's identity.
+    resolution: what the defaults policy chose for its "auto" settings and why (set when the
+    manifest is read; ``validate --explain``); not part of its identity or equality.
     """
 
     name: str
@@ -95,6 +97,7 @@ class TransitionDef:
     settings: RunSettings
     allow_same: str = ""
     warm_start: bool = True
+    resolution: policy.Resolved | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -141,7 +144,7 @@ class Manifest:
     sampler_options: tuple[tuple[str, float], ...] = ()
     description: str = ""
     scale: float = 1.0
-    export_end: str = "planted"  # [export] end: the clip's end treatment (pipeline/clipend/inertialize.py)
+    export_end: str = policy.END  # [export] end: the clip's end treatment (docs/export.md)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
 

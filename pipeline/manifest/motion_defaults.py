@@ -1,48 +1,35 @@
-"""Resolve a transition's "auto" settings (balance, guess, sigma.J) when the manifest is read.
+"""Resolve a transition's "auto" settings when the manifest is read, through the defaults
+policy (``pipeline.defaults``: ``classify`` says whether it moves, ``resolve`` what it gets).
 
-``pipeline.motion.moving`` decides per transition whether it moves (its source or target
-state's bones move faster than 0.25 m/s on average) and what that means: moving transitions
-get the balance layer, the crossfade guess, sigma_J = 1000 and sigma_P = 0.05 (0.2 into a
-moving target); still ones the thesis's method.
 After this, every ``RunSettings`` of a loaded manifest is concrete (no "auto" is left) and knows
-whether its transition moves, so the resolved manifest, run ids and specs spell out what ran; a
-still transition on the thesis's method has exactly the settings it had before these existed
-(same ids, seeds, results).
+whether its transition moves, and every ``TransitionDef`` carries its ``resolution`` (what was
+chosen and why, for ``validate --explain``); the resolved manifest, run ids and specs spell out
+what ran. A still transition on the thesis's method has exactly the settings it had before
+these existed (same ids, seeds, results).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 
-from pipeline.errors import ManifestError, PipelineError
-from pipeline.manifest.model import AUTO, StateDef, TransitionDef
+from pipeline import defaults as policy
+from pipeline.errors import ConfigError, ManifestError
+from pipeline.manifest.model import StateDef, TransitionDef
 
 
 def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
             source: str) -> TransitionDef:
-    """``tr`` with its "auto" settings replaced by the motion's defaults."""
+    """``tr`` with its "auto" settings replaced by the policy's, and its ``resolution``."""
     s = tr.settings
-    from pipeline.motion.moving import MOVING_SPEED, choose, state_speed
-
-    moves = []
-    for name in (tr.source, tr.target):
-        st = states[name]
-        try:
-            speed = state_speed(rig, st.clip, st.at, st.bone_map, s.velocity_window)
-        except PipelineError as exc:
-            raise ManifestError(f"cannot load clip: {exc}", field=f"states.{name}.clip",
-                                source=source) from None
-        moves.append(speed > MOVING_SPEED)
-    d, moving = choose(*moves), any(moves)
-    settings = replace(s, balance=d.balance if s.balance == AUTO else s.balance,
-                       guess=d.guess if s.guess == AUTO else s.guess,
-                       sigmas=_sigmas(s, d), auto_sigmas=frozenset(), moving=moving)
-    return replace(tr, settings=settings)
-
-
-def _sigmas(s, d):
-    """The settings' sigmas with the "auto" ones (J, P, S) replaced by the motion's defaults."""
-    sigmas = s.sigmas
-    for n in sorted(s.auto_sigmas):
-        sigmas = sigmas.with_value(n, getattr(d, f"sigma_{n}"))
-    return sigmas
+    try:
+        motion = policy.classify(rig, states[tr.source], states[tr.target], s.velocity_window)
+    except ConfigError as exc:
+        name = tr.source if exc.field == "source" else tr.target
+        raise ManifestError(f"cannot load clip: {exc.message}", field=f"states.{name}.clip",
+                            source=source) from None
+    sigmas = {n: policy.AUTO if n in s.auto_sigmas else getattr(s.sigmas, n)
+              for n in s.sigmas.NAMES}
+    r = policy.resolve(motion, sigmas=sigmas, balance=s.balance, guess=s.guess)
+    settings = replace(s, balance=r.balance, guess=r.guess, sigmas=r.sigmas,
+                       auto_sigmas=frozenset(), moving=motion.moves)
+    return replace(tr, settings=settings, resolution=r)

@@ -24,6 +24,7 @@ from pipeline.limits import (
     MAX_BATCH_SIZE, MAX_CONTROL_POINTS, MAX_MANIFEST_BYTES, MAX_REPEATS, MAX_SAMPLES,
     MAX_SCHEDULE_VALUES, MAX_SEED, MAX_STATES, MAX_TRANSITIONS, over,
 )
+from pipeline import defaults as policy
 from pipeline.manifest import motion_defaults
 from pipeline.manifest.reader import NAME_RE, Table, check_number, describe
 from pipeline.motion.balance import BalanceGains
@@ -104,10 +105,10 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
 
 def _parse_export(t: Table) -> str:
     """``[export] end``: the exported clip's end treatment (``pipeline.clipend.inertialize``)."""
-    from pipeline.clipend.inertialize import DEFAULT_END, END_TREATMENTS
+    from pipeline.clipend.inertialize import END_TREATMENTS
 
     t.finish(("end",))
-    end = t.string("end", DEFAULT_END, expected=" or ".join(f'"{e}"' for e in END_TREATMENTS))
+    end = t.string("end", policy.END, expected=" or ".join(f'"{e}"' for e in END_TREATMENTS))
     if end not in END_TREATMENTS:
         raise t.error(f"expected {' or '.join(repr(e) for e in END_TREATMENTS)}, got {end!r}",
                       "end")
@@ -119,7 +120,7 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
     if t.has("sigma"):
         st = t.table("sigma")
         st.finish(Sigmas.NAMES)
-        for n in auto:  # sigma J, P and S may be "auto" (pipeline.motion.moving)
+        for n in auto:  # AUTO_SIGMAS may be "auto" (pipeline.defaults)
             if st.has(n):
                 auto[n] = st.raw(n) == AUTO
         values = {n: getattr(sigmas, n) if auto.get(n) else

@@ -16,8 +16,9 @@ from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
 
 FOOTSTEP_M = 0.4  # one footstep, DESIGN §4
-# s: a transition shorter than this is a hard cut in disguise (issue 13); the thesis's manifests
-# set 0, its own eq. 8.7 over every frame
+# s: a bare spec's shortest transition, the defaults policy's (pipeline.defaults.MIN_DURATION,
+# a test keeps them equal; a shorter one is a hard cut in disguise); the thesis's manifests set
+# 0, its own eq. 8.7 over every frame
 DEFAULT_MIN_DURATION = 0.3
 
 
@@ -33,12 +34,13 @@ class Sigmas:
 
     P, R: metres; V: m/s; J: m/s^3 (``goals.JERK_UNIT``); D: collision units.
     S: m/s, the optional foot-slip goal (``goals.foot_slip``; not in the thesis): off (inf)
-    here; manifests default it to "auto" (``pipeline.motion.moving``: 0.3 m/s out of motion
-    into a still target, off otherwise); an optional goal that is off is left out of the run's
+    here; manifests default it to "auto" (the defaults policy, ``pipeline.defaults``: on out
+    of motion into a still target, off otherwise); an optional goal that is off is left out of the run's
     identity (``OPTIONAL``), so runs without it keep their ids, seeds and results.
     Defaults: with P = R = 0.2 m, standing still (cutting at the first frame) scores well below
     the initial guess on stand -> crouch, so the landscape rewards actually reaching the goal;
-    0.3 m (the thesis's mid-range) let "do nothing" win there.
+    0.3 m (the thesis's mid-range) let "do nothing" win there. These defaults are a still
+    transition's in the defaults policy (``pipeline.defaults``; a test keeps them equal).
     """
 
     P: float = 0.2

@@ -16,7 +16,6 @@ from pipeline.samplers.base import KINDS, Sampler
 from pipeline.samplers.config import SamplerConfig
 from pipeline.samplers.driver import OptimizeResult, optimize
 from pipeline.samplers.registry import (
-    DEFAULT_SAMPLER,
     DESCRIPTIONS,
     SAMPLER_NAMES,
     check_sampler_name,
@@ -25,7 +24,6 @@ from pipeline.samplers.registry import (
 )
 
 __all__ = [
-    "DEFAULT_SAMPLER",
     "DESCRIPTIONS",
     "KINDS",
     "OptimizeResult",

@@ -16,9 +16,6 @@ from pipeline.samplers.random_sampler import RandomSampler
 
 SAMPLER_NAMES: tuple[str, ...] = (*MODES, *CMA_NAMES, "random")
 
-# what a transition no schedule covers runs when the manifest names no sampler (bench optimizer)
-DEFAULT_SAMPLER = "cma"
-
 DESCRIPTIONS: dict[str, str] = {
     "sequential": "kd-tree importance sampler carrying its samples (stale) into the next run",
     "independent": "kd-tree importance sampler started fresh for every run",

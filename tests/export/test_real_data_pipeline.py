@@ -2,7 +2,7 @@
 states taken from RobotExpressive (Idle -> Sitting, via a user bone map in the manifest) and
 the CMU walk (-> the built-in crouch); `run` exports at the end; the GLBs validate and the
 BVHs read back. Both transitions move (Sitting at 0.4 s and the walk), so they run with the
-moving defaults (pipeline.motion.moving); a transition that ends ``no_transition`` exports only
+moving defaults (pipeline.defaults); a transition that ends ``no_transition`` exports only
 its marker."""
 
 from __future__ import annotations

@@ -1,15 +1,16 @@
-"""pipeline.motion.falls (did the clip fall) and pipeline.motion.moving (does it move)."""
+"""pipeline.motion.falls (did the clip fall), pipeline.motion.moving (how fast a state moves)
+and the defaults policy's classifier and resolver (pipeline.defaults) on real clips."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pipeline.motion import ClipState, TransitionSpec
+from pipeline import defaults as policy
+from pipeline.errors import ConfigError
+from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
 from pipeline.motion.falls import allowed_contacts, check_fall, hips_threshold
-from pipeline.motion.moving import (
-    INTO_MOTION_DEFAULTS, MOVING_DEFAULTS, MOVING_SPEED, STILL_DEFAULTS, defaults_for, state_speed,
-)
+from pipeline.motion.moving import state_speed
 from pipeline.paths import project_root
 
 
@@ -53,20 +54,70 @@ def test_which_states_move(clip, at, bone_map, moves):
     if clip.startswith("examples/"):
         clip = str(project_root() / clip)
     bm = tuple(sorted(EXAMPLE_MAPS[bone_map].items())) if bone_map else ()
-    assert (state_speed("humanoid30", clip, at, bm, 0.2) > MOVING_SPEED) == moves
+    assert (state_speed("humanoid30", clip, at, bm, 0.2) > policy.MOVING_SPEED) == moves
 
 
-def test_a_transition_moves_when_either_end_does():
-    still = TransitionSpec(source=ClipState("stand", 1.0), target=ClipState("crouch", 0.0))
-    out = TransitionSpec(source=ClipState("walk", 0.8), target=ClipState("crouch", 0.0))
-    into = TransitionSpec(source=ClipState("crouch", 0.0), target=ClipState("walk", 0.8))
-    assert defaults_for(still) == STILL_DEFAULTS
-    assert defaults_for(out) == MOVING_DEFAULTS
-    # into a moving target the pose goal stays at the core's 0.2 m (the velocity matters too)
-    assert defaults_for(into) == INTO_MOTION_DEFAULTS
-    assert INTO_MOTION_DEFAULTS.balance == MOVING_DEFAULTS.balance
-    assert (INTO_MOTION_DEFAULTS.sigma_J, INTO_MOTION_DEFAULTS.sigma_P) == (1000.0, 0.2)
-    assert STILL_DEFAULTS.balance is None and STILL_DEFAULTS.sigma_J == 100.0
-    assert STILL_DEFAULTS.sigma_P == 0.2 and MOVING_DEFAULTS.sigma_P == 0.05
-    assert MOVING_DEFAULTS.sigma_S == 0.3  # the foot-slip goal only out of motion
-    assert math.isinf(STILL_DEFAULTS.sigma_S) and math.isinf(INTO_MOTION_DEFAULTS.sigma_S)
+def _classify(source, target):
+    return policy.classify("humanoid30", source, target, 0.2)
+
+
+def test_a_transition_moves_when_either_end_does_and_says_why():
+    walk, crouch, stand = ClipState("walk", 0.8), ClipState("crouch", 0.0), ClipState("stand", 1.0)
+    still, out, into = _classify(stand, crouch), _classify(walk, crouch), _classify(crouch, walk)
+    both = _classify(walk, ClipState("walk", 0.3))
+    assert [m.case for m in (still, out, into, both)] == [
+        policy.STILL, policy.OUT_OF_MOTION, policy.INTO_MOTION, policy.INTO_MOTION]
+    assert (still.moves, out.moves, into.moves) == (False, True, True)
+    assert out.source_speed > 1.0 and out.target_speed < 0.01  # a walk at about 1.2 m/s
+    assert (into.source_speed, into.target_speed) == (out.target_speed, out.source_speed)
+    assert out.why("walk", "crouch") == (f"out of motion: walk {out.source_speed:.2f} m/s > 0.25 "
+                                         f"m/s, crouch {out.target_speed:.2f} m/s <= 0.25 m/s")
+
+
+def test_an_unloadable_clip_names_the_end_it_is_at():
+    with pytest.raises(ConfigError) as e:
+        _classify(ClipState("stand", 1.0), ClipState("no-such-clip"))
+    assert e.value.field == "target" and "no-such-clip" in str(e.value)
+
+
+@pytest.mark.parametrize("case", policy.CASES)
+def test_auto_takes_the_case_defaults_and_anything_given_wins(case):
+    motion = policy.Motion(case, 0.0, 0.0)
+    d = policy.DEFAULTS[case]
+    everything = policy.resolve(motion)
+    assert (everything.sigmas, everything.balance, everything.guess) == (d.sigmas, d.balance,
+                                                                          d.guess)
+    assert everything.auto == frozenset(policy.AUTO_SETTINGS)
+    given = policy.resolve(motion, sigmas={"P": 0.3, "V": 0.5, "J": policy.AUTO},
+                           balance=None, guess=policy.AUTO)
+    assert (given.sigmas.P, given.sigmas.V, given.sigmas.J) == (0.3, 0.5, d.sigmas.J)
+    assert (given.sigmas.R, given.sigmas.S) == (d.sigmas.R, d.sigmas.S)
+    assert given.balance is None and given.guess == d.guess
+    assert given.auto == frozenset(policy.AUTO_SETTINGS) - {"sigma.P", "balance"}
+
+
+def test_a_still_transition_gets_what_a_bare_core_spec_has():
+    """Still transitions run the thesis's method on the core's defaults, so their run ids,
+    seeds and results are those of before the policy (the golden tests)."""
+    bare = TransitionSpec(source=ClipState("stand", 1.0), target=ClipState("crouch", 0.0))
+    r = policy.resolve(_classify(bare.source, bare.target))
+    assert (r.sigmas, r.balance, r.guess) == (bare.sigmas, bare.balance, bare.guess)
+    assert r.sigmas == Sigmas() and bare.min_duration == policy.MIN_DURATION
+
+
+def test_the_moving_sigma_j_keeps_a_simulated_footstep_in_the_fitness():
+    """sigma_J = 100 is calibrated on stand -> crouch: a footstep's contact impacts (walk ->
+    crouch's crossfade guess, balance layer on) zero the jerk factor there; the moving cases'
+    sigma_J leaves it a usable factor, and so must any value the policy ships."""
+    spec = TransitionSpec(source=ClipState("walk", 0.8), target=ClipState("crouch", 0.0))
+    r = policy.resolve(_classify(spec.source, spec.target))
+    problem = build_problem(TransitionSpec(source=spec.source, target=spec.target,
+                                           sigmas=r.sigmas, balance=r.balance, guess=r.guess))
+    mu_j = problem.evaluate(problem.initial_guess()).mu_J
+
+    def factor(sigma_j):
+        return math.exp(-0.5 * mu_j / sigma_j ** 2)
+    assert mu_j > 1e5, "the guess takes a step"
+    assert factor(policy.DEFAULTS[policy.STILL].sigmas.J) < 1e-30
+    for case in (policy.OUT_OF_MOTION, policy.INTO_MOTION):
+        assert factor(policy.DEFAULTS[case].sigmas.J) > 0.05, case

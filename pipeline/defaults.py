@@ -1,0 +1,206 @@
+"""The defaults policy: what a transition gets when the manifest says nothing.
+
+Everything a transition runs with by default lives here, and ``resolve`` is the one function
+that turns "auto" into values: the manifest reader (``pipeline.manifest.motion_defaults``),
+``evaluate`` and the benches call it; help texts and the docs take their numbers from these
+constants (``tests/test_docs_defaults.py`` checks the docs against them).
+
+The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
+winner of ``bench optimizer``), ``SCHEDULE_SAMPLER`` (what a schedule without ``samplers``
+runs: the thesis's chained sampler), ``MIN_DURATION`` (s, the shortest transition: the cut is
+searched from there on; the thesis manifests set 0) and ``END`` (how an exported clip reaches
+the goal pose, ``docs/export.md``).
+
+Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_SIGMAS``
+(including the root goal R), the balance layer and the initial guess, from ``DEFAULTS``:
+
+- ``still``: neither end moves: the thesis's method (no layer, the thesis's guess, the core's
+  sigmas; ``Sigmas()`` and a bare ``TransitionSpec`` are this case's, a test keeps them so);
+- ``out of motion``: the source moves, the target does not (walk -> crouch): the balance
+  layer, the crossfade guess, sigma_J for footsteps, a tighter pose goal sigma_P and the
+  foot-slip goal sigma_S;
+- ``into motion``: the target moves (crouch -> walk): the layer, the crossfade guess and
+  sigma_J for footsteps, but the still pose goal and no foot-slip goal.
+
+Why these numbers (measured; ``docs/moving.md``, README's *Moving sources*): sigma_J = 100 is
+calibrated on stand -> crouch; one simulated footstep's contact impacts alone make mu_J about
+1e5-1e6 (m/s^3)^2, so at 100 every transition with a step scores below the hard cut. Without
+the layer and the crossfade guess every best clip of walk -> crouch falls; with them 3 of 3
+stay up. At sigma_P = 0.2 m the best clips of RobotExpressive's walk -> idle stop with the
+pose 0.15 m off the goal; at 0.05 m the pose goal wins (0.05-0.06 m). Into a walk the velocity
+goal matters as much as the pose: at 0.05 m stand -> walk cut early with a velocity jump of
+1.1-1.2 m/s into the walk (0.7-0.8 at 0.2). The foot-slip goal out of motion keeps the
+simulated feet from sliding to a stop (walk -> crouch: 0.25 of the crossfade's sliding instead
+of 0.74); it was measured only out of motion.
+
+The classifier (``classify``) is one replaceable function: it measures each end's mean
+horizontal bone speed (``pipeline.motion.moving.state_speed``) against ``MOVING_SPEED`` and
+returns a ``Motion``, which says the case and why. Nothing in the core imports this module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+from pipeline.errors import ConfigError, PipelineError
+from pipeline.motion.balance import BalanceGains
+from pipeline.motion.guesses import CrossfadeGuess
+from pipeline.motion.spec import Sigmas
+
+AUTO = "auto"  # the explicit marker: "chosen per transition by this policy"
+
+SAMPLER = "cma"
+SCHEDULE_SAMPLER = "sequential"
+MIN_DURATION = 0.3  # s
+END = "planted"
+
+MOVING_SPEED = 0.25  # m/s, mean horizontal bone speed above which a state moves
+
+STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
+CASES = (STILL, OUT_OF_MOTION, INTO_MOTION)
+AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
+AUTO_SETTINGS = ("balance", "guess") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
+
+
+@dataclass(frozen=True)
+class CaseDefaults:
+    """One case's defaults: all six sigmas (P, R m; V m/s; J m/s^3; D; S m/s, inf = off), the
+    balance layer's gains (None = off) and the crossfade guess (None = the thesis's guess)."""
+
+    sigmas: Sigmas
+    balance: BalanceGains | None
+    guess: CrossfadeGuess | None
+
+
+_STILL_SIGMAS = Sigmas(P=0.2, R=0.2, V=0.4, J=100.0, D=1.0, S=math.inf)
+DEFAULTS: dict[str, CaseDefaults] = {
+    STILL: CaseDefaults(_STILL_SIGMAS, None, None),
+    OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
+                                BalanceGains(), CrossfadeGuess()),
+    INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
+                              BalanceGains(), CrossfadeGuess()),
+}
+BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these in every case
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Why a transition is in its case: ``case`` (one of ``CASES``), each end's measured speed
+    (m/s, mean horizontal bone speed) and the ``threshold`` (m/s) it was compared with."""
+
+    case: str
+    source_speed: float
+    target_speed: float
+    threshold: float = MOVING_SPEED
+
+    @property
+    def moves(self) -> bool:
+        """True unless the transition is still (the resolved manifest spells moving ones out)."""
+        return self.case != STILL
+
+    def why(self, source: str = "source", target: str = "target") -> str:
+        """'out of motion: walk 1.18 m/s > 0.25 m/s, crouch 0.00 m/s <= 0.25 m/s'."""
+        return f"{self.case}: {_compare(source, self.source_speed, self.threshold)}, " \
+               f"{_compare(target, self.target_speed, self.threshold)}"
+
+
+def _compare(name: str, speed: float, threshold: float) -> str:
+    op = ">" if speed > threshold else "<="
+    return f"{name} {speed:.2f} m/s {op} {threshold:g} m/s"
+
+
+def case_of(source_moves: bool, target_moves: bool) -> str:
+    """The case of a transition whose source / target state moves (or not)."""
+    if target_moves:
+        return INTO_MOTION
+    return OUT_OF_MOTION if source_moves else STILL
+
+
+def classify(rig: str, source, target, velocity_window: float) -> Motion:
+    """The classifier: is a transition still, out of motion or into motion, and why.
+
+    source, target: states with ``clip``, ``at`` (s) and ``bone_map`` (a ``ClipState`` or a
+    manifest ``StateDef``); velocity_window: s. A clip that cannot be loaded raises a
+    ConfigError whose ``field`` is "source" or "target".
+    """
+    speeds = [_speed(rig, s, velocity_window, end)
+              for s, end in ((source, "source"), (target, "target"))]
+    return Motion(case_of(speeds[0] > MOVING_SPEED, speeds[1] > MOVING_SPEED), *speeds)
+
+
+def _speed(rig: str, state, velocity_window: float, end: str) -> float:
+    from pipeline.motion.moving import state_speed
+
+    try:
+        return state_speed(rig, state.clip, state.at, tuple(state.bone_map), velocity_window)
+    except PipelineError as exc:
+        raise ConfigError(str(exc), field=end) from None
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """One transition's settings with every "auto" chosen, and why: its ``motion``, the
+    ``sigmas``, ``balance`` and ``guess`` it gets, and ``auto``: which of ``AUTO_SETTINGS``
+    the policy chose (the others were given)."""
+
+    motion: Motion
+    sigmas: Sigmas
+    balance: BalanceGains | None
+    guess: CrossfadeGuess | None
+    auto: frozenset[str] = field(default_factory=frozenset)
+
+
+def resolve(motion: Motion, *, sigmas: Mapping[str, float | str] | None = None,
+            balance: BalanceGains | None | str = AUTO,
+            guess: CrossfadeGuess | None | str = AUTO) -> Resolved:
+    """The one resolver: ``motion``'s case defaults for every setting given as ``AUTO``.
+
+    sigmas: sigma name -> value or ``AUTO``; a name not given is ``AUTO`` (any sigma may be:
+    those outside ``AUTO_SIGMAS`` are the same in every case). balance, guess: a value (None =
+    off / the thesis's guess) or ``AUTO``.
+    """
+    d, given = DEFAULTS[motion.case], dict(sigmas or {})
+    auto = {f"sigma.{n}" for n in Sigmas.NAMES if given.get(n, AUTO) == AUTO}
+    values = {n: getattr(d.sigmas, n) if f"sigma.{n}" in auto else given[n]
+              for n in Sigmas.NAMES}
+    auto &= set(AUTO_SETTINGS)
+    auto |= {k for k, v in (("balance", balance), ("guess", guess)) if v == AUTO}
+    return Resolved(motion, Sigmas(**values), d.balance if balance == AUTO else balance,
+                    d.guess if guess == AUTO else guess, frozenset(auto))
+
+
+def auto_text(setting: str) -> str:
+    """What "auto" gives ``setting`` ("balance", "guess" or "sigma.X") per case, as text for
+    help and docs: 'auto: 0.2 still, 0.05 out of motion, 0.2 into motion'."""
+    values = [format_value(setting, _case_value(DEFAULTS[c], setting)) for c in CASES]
+    if len(set(values)) == 1:
+        return f"auto: {values[0]} in every case"
+    return "auto: " + ", ".join(f"{v} {c}" for v, c in zip(values, CASES))
+
+
+def _case_value(d: CaseDefaults, setting: str):
+    if setting.startswith("sigma."):
+        return getattr(d.sigmas, setting.split(".", 1)[1])
+    return getattr(d, setting)
+
+
+def format_value(setting: str, value) -> str:
+    """A setting's value as short text: a sigma as '0.05' or 'off', the layer 'on'/'off', the
+    guess 'crossfade'/'thesis' (a non-default layer or guess: 'on (custom)')."""
+    if setting == "balance":
+        return "off" if value is None else "on" + ("" if value == BalanceGains() else " (custom)")
+    if setting == "guess":
+        return "thesis" if value is None else "crossfade" + (
+            "" if value == CrossfadeGuess() else " (custom)")
+    return "off" if math.isinf(value) else f"{value:g}"
+
+
+def defaults_table() -> str:
+    """The per-case defaults as a Markdown table (docs/manifest.md carries it verbatim)."""
+    rows = ["| setting | " + " | ".join(CASES) + " |", "|---|" + "---|" * len(CASES)]
+    for s in ("balance", "guess") + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
+        rows.append(f"| `{s}` | " + " | ".join(
+            format_value(s, _case_value(DEFAULTS[c], s)) for c in CASES) + " |")
+    return "\n".join(rows)
