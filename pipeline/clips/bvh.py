@@ -268,8 +268,11 @@ def bvh_motion(bvh: BvhFile, *, scale: float | None = None) -> SourceMotion:
     rest_rot = np.tile([0.0, 0.0, 0.0, 1.0], (N, 1))
     info = {"end_sites": sum(j.end_site is not None for j in bvh.joints),
             "channels": int(bvh.frames.shape[1]), "frame_time": bvh.frame_time}
+    tips = tuple((i, rest_pos[i] + np.array(j.end_site)) for i, j in enumerate(bvh.joints)
+                 if j.end_site is not None)
     return SourceMotion(tuple(j.name for j in bvh.joints), tuple(j.parent for j in bvh.joints),
-                        rest_pos, rest_rot, pos, rot, bvh.fps, bvh.path, "bvh", scale, info)
+                        rest_pos, rest_rot, pos, rot, bvh.fps, bvh.path, "bvh", scale, info,
+                        tips)
 
 
 def _local(j: BvhJoint, frames: np.ndarray) -> tuple[Rotation, np.ndarray]:

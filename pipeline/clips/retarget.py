@@ -44,7 +44,8 @@ class SourceMotion:
 
     names (N,) joint names; parents (N,) parent index or -1; rest_pos (N, 3) and rest_rot
     (N, 4, scipy x y z w) the rest/bind pose; pos (F, N, 3) and rot (F, N, 4) per frame at
-    ``fps`` Hz. unit: metres per file unit, or None to guess from the hip height.
+    ``fps`` Hz. unit: metres per file unit, or None to guess from the hip height. tips:
+    (joint index, (3,) rest position) of BVH End Sites (the topology fallback reads them).
     """
 
     names: tuple[str, ...]
@@ -58,6 +59,7 @@ class SourceMotion:
     fmt: str
     unit: float | None = None
     info: dict = field(default_factory=dict)
+    tips: tuple = ()
 
     @property
     def n_frames(self) -> int:
@@ -286,7 +288,7 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
     sk = rig_skeleton(rig)
     legs = tuple(b.name for b in sk.rig.bones if b.group == "legs")
     mapping = resolve_bone_map(m.names, sk.names, bone_map, source=m.source, root=sk.names[0],
-                               required=legs)
+                               required=legs, skeleton=(m.parents, m.rest_pos, m.tips))
     idx = {r: m.names.index(s) for r, s in mapping.rig_to_source.items()}
     axes = source_axes(m, idx)
     scale = leg_scale(m, idx, sk)
@@ -400,7 +402,8 @@ def ground_shift(rig: Rig, qpos: np.ndarray) -> float:
 def _report(mapping: BoneMapping, clamped: dict, scale: float, unit: float, unit_note: str,
             shift: float, same: bool, m: SourceMotion) -> dict:
     """``notes["retarget"]``: the mapping, scales, ground shift and clamping summary."""
-    return {"map": mapping.kind, "mapped": dict(mapping.rig_to_source),
+    return {"map": mapping.kind, "found": mapping.found, "guessed": list(mapping.guessed),
+            "guess_notes": list(mapping.notes), "mapped": dict(mapping.rig_to_source),
             "unmapped": list(mapping.unmapped), "unused": list(mapping.unused),
             "coverage": mapping.coverage, "scale": scale, "unit_m": unit, "unit": unit_note,
             "ground_shift_m": round(shift, 6), "same_skeleton": same, "clamped": clamped,

@@ -1,7 +1,8 @@
 """``python -m pipeline clip-info FILE[#animation]``: describe a BVH or glTF/GLB clip file.
 
 Prints the file's skeleton (joint tree), frame rate, frame count and duration, its animations
-(glTF), and how it maps onto the rig: mapping coverage (mapped / unmapped rig bones, unused
+(glTF), and how it maps onto the rig: the map and how it was found (a user map, built-in
+names, the hierarchy's guesses and why), mapping coverage (mapped / unmapped rig bones, unused
 file joints), the leg-length scale, ground shift, and the clamping summary (which joints were
 clamped to the rig's limits, by how much, in how many frames). The file type is told by its
 content, not its name. ``--bone-map`` takes a TOML file (``file bone = "rig bone"`` lines,
@@ -114,7 +115,9 @@ def _print(info: dict, tree: bool) -> None:
         print(f"mapping     none: {info['mapping_error']}")
         return
     r = info["retarget"]
-    print(f"mapping     {r['coverage']} ({r['map']} map)")
+    print(f"mapping     {r['coverage']} ({r['map']} map), found from {r.get('found', r['map'])}")
+    for note in r.get("guess_notes", []):
+        print(f"    guessed: {note}")
     for rig_bone, src in r["mapped"].items():
         print(f"    {rig_bone:<14} <- {src}")
     print(f"unmapped    {', '.join(r['unmapped']) or '-'}")

@@ -64,11 +64,11 @@ def test_load_clip_with_animation_suffix():
     assert clip.name == "Standing" and clip.notes["source"]["format"] == "gltf"
 
 
-def test_robot_needs_a_bone_map():
-    with pytest.raises(BoneMapError, match="LeftUpperLeg.*give a bone_map") as info:
-        load_gltf_clip(ROBOT, animation="Idle")
-    assert info.value.source == str(ROBOT) and info.value.field == "bone_map"
-    assert 'UpperLegL = "LeftUpperLeg"' in str(info.value), "suggests look-alike names"
+def test_robot_maps_as_its_example_map_without_one():
+    """The Blender-style names and the hierarchy find RobotExpressive's map by themselves
+    (tests/clips/test_bonemaps.py checks how); the clip is the one its example map gives."""
+    auto = load_gltf_clip(ROBOT, animation="Idle")
+    np.testing.assert_array_equal(auto.qpos, robot("Idle").qpos)
 
 
 def test_bone_map_naming_missing_bones():
