@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("report", "render a run directory's HTML report"),
     "clip-info": ("clip_info", "describe a clip file (BVH, glTF/GLB) and its mapping onto the rig"),
     "check": ("check", "verify a run directory's files against runs.parquet (read-only)"),
+    "examples": ("examples", "copy the example manifests and clip files into a folder"),
 }
 
 

@@ -14,11 +14,11 @@ import subprocess
 from pathlib import Path
 
 from pipeline.errors import ValidationError
-from pipeline.paths import project_root
+from pipeline.paths import tools_dir
 
 
 def three_dir() -> Path:
-    return project_root() / "tools" / "three-check"
+    return tools_dir() / "three-check"
 
 
 def three_missing() -> str:

@@ -14,11 +14,11 @@ import subprocess
 from pathlib import Path
 
 from pipeline.errors import ValidationError
-from pipeline.paths import project_root
+from pipeline.paths import tools_dir
 
 
 def validator_dir() -> Path:
-    return project_root() / "tools" / "gltf-validator"
+    return tools_dir() / "gltf-validator"
 
 
 def validator_missing() -> str:
