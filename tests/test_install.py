@@ -126,3 +126,25 @@ def test_the_packaged_quickstart_validates_and_a_tiny_run_exports(venv_python, e
           "1", "--no-estimate", "--no-report"], cwd=empty)
     assert (empty / "run" / "runs.parquet").is_file()
     assert (empty / "run" / "clips" / "stand-crouch" / "transition.glb").is_file()
+
+
+def test_examples_copies_manifests_that_run_as_the_packaged_ones_and_refuses_to_overwrite(
+        tmp_path, capsys):
+    from pipeline.cli import main
+    from pipeline.jobs import expand
+    from pipeline.manifest import load_manifest
+    from pipeline.paths import manifests_dir
+
+    assert main(["examples", str(tmp_path)]) == 0
+    for name in ("quickstart.toml", "studio-graph.toml"):  # built-in clips; examples/clips files
+        copied = expand(load_manifest(tmp_path / "manifests" / name, scale=0.05))
+        packaged = expand(load_manifest(manifests_dir() / name, scale=0.05))
+        assert [c.chain_id for c in copied] == [c.chain_id for c in packaged]
+    before = sum(1 for p in tmp_path.rglob("*") if p.is_file())
+    (tmp_path / "manifests" / "quickstart.toml").write_text("# mine\n")
+    capsys.readouterr()
+    assert main(["examples", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "exists" in err and "choose a folder" in err
+    assert (tmp_path / "manifests" / "quickstart.toml").read_text() == "# mine\n"
+    assert before == sum(1 for p in tmp_path.rglob("*") if p.is_file())
