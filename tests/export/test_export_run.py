@@ -122,9 +122,10 @@ def test_clip_info_command(capsys):
                  "LeftUpperLeg   <- LeftUpLeg", "LeftUpperArm_updown", "first frame dropped"):
         assert text in out
     robot = str(DATA / "RobotExpressive.glb")
-    assert main(["clip-info", robot + "#Idle", "--no-tree"]) == 1  # no bone map
+    assert main(["clip-info", robot + "#Idle", "--no-tree"]) == 0  # mapped without a bone map
     out = capsys.readouterr().out
-    assert "[Idle]" in out and "mapping     none" in out
+    assert "[Idle]" in out and "(blender+topology map), found from the built-in blender" in out
+    assert "guessed: Hips: Body (the legs hang from it)" in out
     assert main(["clip-info", robot + "#Idle", "--bone-map", "robot-expressive", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["retarget"]["coverage"] == "15/15 rig bones" and info["fps"] == 24.0
