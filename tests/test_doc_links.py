@@ -1,0 +1,31 @@
+"""Every link into ``docs/design.md`` (``docs/design.md#anchor``) from the docs, README, the
+package and the report names a heading the page has (GitHub's anchor rule: lower case, spaces
+to hyphens, punctuation dropped)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+LINK = re.compile(r"docs/design\.md#([\w-]+)")
+
+
+def anchors() -> set[str]:
+    heads = re.findall(r"^#+ (.+)$", (REPO / "docs" / "design.md").read_text(), re.M)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
+
+
+def linking_files() -> list[Path]:
+    files = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+    for folder in ("pipeline", "reports"):
+        files += sorted((REPO / folder).rglob("*.py"))
+    return files
+
+
+def test_every_design_link_names_a_heading():
+    known = anchors()
+    links = [(f.relative_to(REPO), a) for f in linking_files()
+             for a in LINK.findall(f.read_text(encoding="utf-8"))]
+    assert len(links) >= 10  # the docs do link into the design page
+    assert [(str(f), a) for f, a in links if a not in known] == []
