@@ -1,7 +1,8 @@
 """``python -m pipeline validate MANIFEST``: check a manifest and print what it would run.
 
 Prints the transitions, chains, runs and total evaluations, and a CPU-time estimate from a
-one-second calibration of the first transition's evaluations. With ``--out DIR`` (a run
+one-second calibration of the first transition's evaluations. With ``--explain`` also what
+every transition's defaults resolved to and why (``pipeline.manifest.explain``). With ``--out DIR`` (a run
 directory) also what a run into DIR would keep, re-run, add, retire and warm start
 (``pipeline.runner.incremental``). Exit 0 when valid; an invalid manifest (or a DIR that cannot
 take it: another rig, a hand-edited file) prints the error and exits 2.
@@ -22,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="workers to estimate the wall time for (default: all cores)")
     parser.add_argument("--no-calibrate", action="store_true",
                         help="skip the one-second timing (no CPU estimate)")
+    parser.add_argument("--explain", action="store_true",
+                        help="also print per transition what each default resolved to and why "
+                             "(still or moving, and the measured speeds that decided it)")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help="a run directory: say what a run into it would keep, re-run, add "
                              "and retire")
@@ -146,6 +150,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     chains = expand(manifest)
     evaluations = _print_manifest(manifest, chains)
+    if args.explain:
+        from pipeline.manifest.explain import explain_lines
+
+        for line in explain_lines(manifest, chains):
+            print(line)
     if args.out:
         evaluations = _print_library(manifest, chains, args.out)
     if not args.no_calibrate:
