@@ -5,7 +5,7 @@ arrays. Conventions: world frame, Z up, metres, seconds; ``fps`` is the clip's f
 
 - foot sliding (m/s): how fast the part of a foot that rests on the ground moves horizontally.
   For every foot and every frame interval in which at least one of the foot's box corners is
-  within ``CONTACT_HEIGHT`` (2 cm) of the ground at both ends, the speed is the smallest
+  within ``CONTACT_HEIGHT`` (2 cm, ``pipeline.clipend.contact``) of the ground at both ends, the speed is the smallest
   horizontal speed among those corners (a foot rolling over its toe edge pivots on a corner that
   does not move, so rolling is not sliding); the metric is the mean over all such intervals.
 - ground penetration (m): the largest depth below z = 0 reached by any geometry of the body.
@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-CONTACT_HEIGHT = 0.02  # m
+from pipeline.clipend.contact import CONTACT_HEIGHT
 
 
 def foot_sliding(foot_points: np.ndarray, fps: float,

@@ -114,9 +114,9 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     from pipeline.export.run import export_end
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.clipend.inertialize import sim_frames
+    from pipeline.clipend.clip import clip_of_rollout
+    from pipeline.clipend.frames import sim_frames, simulated_frames
     from pipeline.clipend.leg_ik import solver_for
-    from pipeline.clipend.clip import clip_of_rollout, simulated_frames
 
     spec = spec_from_json(row["spec_json"])
     problem = build_problem(spec)
@@ -133,7 +133,7 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     unblended = sim_frames(solver_for(spec.rig).model, sim, times)[0]
     src = load_clip(spec.source.clip, rig=spec.rig, bone_map=dict(spec.source.bone_map) or None)
     tgt = load_clip(spec.target.clip, rig=spec.rig, bone_map=dict(spec.target.bone_map) or None)
-    # the physics clip ends on the target's first frame where it anchored it (pipeline/clipend/clip.py);
+    # the physics clip ends on the target's first frame where it anchored it (clipend.clip);
     # the crossfade and the target's continuation are placed the same way, so all share one end
     goal_q = np.asarray(clip.qpos[-1])
     place = Placement.between(tgt.sample(spec.target.at), goal_q)

@@ -31,7 +31,7 @@ QUICK = {"samples": 16, "random_samples": 8, "batch_size": 8}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pipeline.clipend.inertialize import END_TREATMENTS
+    from pipeline.clipend.options import END_TREATMENTS
     from pipeline.defaults import SAMPLER as DEFAULT_SAMPLER
     from pipeline.samplers import SAMPLER_NAMES
 

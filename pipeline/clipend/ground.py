@@ -1,42 +1,67 @@
-"""No body below the ground in the exported clip (issue 12: "no foot and no body below the
-ground, ever"), for the ``planted`` end.
+"""No body below the ground in the exported clip: the one pass that pushes frames above it.
 
 MuJoCo's contacts are soft: a catching step out of a walk lands 7-13 mm into the floor for a
-frame or a few, and the exported clip would show it (DESIGN §14 asks for at most 5 mm). Every
-frame but the first (the source's pose, the seam into the clip) and the last (the goal's pose,
-which the clip must end on exactly) is raised by the depth of its lowest point below z = 0;
-the raises are smoothed over +-``LIFT_SMOOTHING`` frames without being made smaller
-(``inertialize.envelope``) and faded to zero towards both ends, so the lift adds no kink of
-its own. Only heights change: ground-plane motion, and so foot sliding, stays the
-simulation's. Positions in m.
+frame or a few, and the exported clip would show it (the shipping targets allow at most 5 mm,
+``docs/export.md``). ``push_above`` is the pass every raise of the end goes through: each
+frame it applies to is raised by the depth of its lowest point below its floor (the ground,
+z = 0, or the simulated frame's own lowest point if that was already below, ``floors``); the
+raises are smoothed without being made smaller (``curves.envelope``) and weighted per frame.
+Only heights change: ground-plane motion, and so foot sliding, stays as it was.
+
+Two uses: the guard's last pass inside the end window (``raise_window``), and, for the
+``planted`` end, the whole clip (``lift_above_ground``): every frame but the first (the
+source's pose, the seam into the clip) and the last (the goal's pose, which the clip must end
+on exactly), the raises faded to zero towards both ends so the lift adds no kink of its own.
+Positions in m.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from pipeline.clipend.inertialize import envelope, hermite5
-from pipeline.clipend.leg_ik import LegSolver
+from pipeline.clipend.curves import end_taper, envelope
 
-LIFT_SMOOTHING = 5  # frames either side (1/6 s at 30 Hz)
+if TYPE_CHECKING:
+    from pipeline.clipend.leg_ik import LegSolver
+
+GUARD_SMOOTHING = 3  # frames either side over which the end window's height changes are smoothed
+LIFT_SMOOTHING = 5  # frames either side of the whole clip's lift (1/6 s at 30 Hz)
 
 
-def lift_above_ground(solver: LegSolver, frames: np.ndarray) -> np.ndarray:
-    """``frames`` (F, 7 + J) with the root raised where a body is below the ground (a copy)."""
-    n = len(frames)
-    if n < 3:
-        return frames
-    dz = np.array([max(0.0, -solver.lowest_point(q)) for q in frames])
-    dz[0] = dz[-1] = 0.0  # the source's and the goal's own poses stay as they are
+def floors(solver: LegSolver, sim: np.ndarray) -> np.ndarray:
+    """(F,) the lowest each frame may go (m): the ground, or the simulated frame's own lowest
+    point (``sim`` (F, 7 + J)) where that was already below it."""
+    return np.array([min(0.0, solver.lowest_point(q)) for q in sim])
+
+
+def push_above(solver: LegSolver, frames: np.ndarray, weight: np.ndarray, *, smoothing: int,
+               floor: np.ndarray | None = None) -> np.ndarray:
+    """``frames`` (F, 7 + J) with the root raised where a body is below its floor (F,; None:
+    the ground), the raises smoothed over +-``smoothing`` frames and scaled by ``weight``
+    (F,): a copy, or ``frames`` itself when no frame with a weight is below (by over 1 um)."""
+    dz = np.zeros(len(frames))
+    for k in np.flatnonzero(np.asarray(weight) > 0):
+        base = 0.0 if floor is None else floor[k]
+        dz[k] = max(0.0, base - solver.lowest_point(frames[k]))
     if not np.any(dz > 1e-6):
         return frames
     out = np.array(frames, dtype=float, copy=True)
-    out[:, 2] += envelope(dz, LIFT_SMOOTHING) * end_taper(n, LIFT_SMOOTHING)
+    out[:, 2] += envelope(dz, smoothing) * weight
     return out
 
 
-def end_taper(n: int, half: int) -> np.ndarray:
-    """(n,) weights: 0 at both ends, rising to 1 over ``half`` frames (quintic, no kink)."""
-    k = np.arange(n, dtype=float)
-    span = max(1, min(half, (n - 1) // 2))
-    return hermite5(k / span)[0] * hermite5((n - 1 - k) / span)[0]
+def lift_above_ground(solver: LegSolver, frames: np.ndarray) -> np.ndarray:
+    """``frames`` (F, 7 + J) with the root raised where a body is below the ground, the first
+    and last frame kept (a copy, or ``frames`` itself when nothing is below)."""
+    return push_above(solver, frames, end_taper(len(frames), LIFT_SMOOTHING),
+                      smoothing=LIFT_SMOOTHING)
+
+
+def raise_window(solver: LegSolver, floor: np.ndarray, out: np.ndarray,
+                 frames: np.ndarray) -> None:
+    """Raise, in place, any of ``out``'s ``frames`` (indices) still below its ``floor`` (F,)
+    after the end's fade-in or the guard's lowering for a foot out of reach."""
+    out[:] = push_above(solver, out, np.isin(np.arange(len(out)), frames),
+                        smoothing=GUARD_SMOOTHING, floor=floor)

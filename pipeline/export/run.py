@@ -6,7 +6,7 @@ schedule steps and samplers) is chosen. Its problem is rebuilt from the run dire
 ``spec_json`` is the fallback when the ids differ, e.g. after a version change), its best vector
 ``best/<run_id>.npy`` is simulated again, and ``transition_clip`` cuts and blends it so the
 clip ends exactly on the target's pose, with the end treatment the manifest's ``[export] end``
-names (``--end`` overrides it; ``pipeline.clipend.inertialize``). Written, atomically, to
+names (``--end`` overrides it; ``pipeline.clipend``). Written, atomically, to
 ``clips/<transition>/``:
 
 - ``transition.glb``, ``transition.bvh``: the transition (formats as asked);
@@ -141,7 +141,7 @@ def export_end(run_dir: str | Path) -> str:
     loading any clip; the default when the manifest does not say (an older run directory)."""
     import tomllib
 
-    from pipeline.clipend.inertialize import END_TREATMENTS
+    from pipeline.clipend.options import END_TREATMENTS
     from pipeline.defaults import END
 
     try:
@@ -161,7 +161,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
     manifest's). Raises StoreError when ``run_dir`` is not a run directory.
     """
-    from pipeline.clipend.inertialize import END_TREATMENTS
+    from pipeline.clipend.options import END_TREATMENTS
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)

@@ -104,8 +104,8 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
 
 
 def _parse_export(t: Table) -> str:
-    """``[export] end``: the exported clip's end treatment (``pipeline.clipend.inertialize``)."""
-    from pipeline.clipend.inertialize import END_TREATMENTS
+    """``[export] end``: the exported clip's end treatment (``pipeline.clipend.options``)."""
+    from pipeline.clipend.options import END_TREATMENTS
 
     t.finish(("end",))
     end = t.string("end", policy.END, expected=" or ".join(f'"{e}"' for e in END_TREATMENTS))

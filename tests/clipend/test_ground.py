@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.clips import load_clip
-from pipeline.clipend.ground import LIFT_SMOOTHING, end_taper, lift_above_ground
+from pipeline.clipend.curves import end_taper
+from pipeline.clipend.ground import LIFT_SMOOTHING, floors, lift_above_ground, raise_window
 from pipeline.clipend.leg_ik import solver_for
 
 RIG = "humanoid30"
@@ -61,3 +62,17 @@ def test_end_taper():
     assert w[0] == 0.0 and w[-1] == 0.0 and np.all(w[5:16] == 1.0)
     assert np.all(np.diff(w[:6]) >= 0) and np.all(w >= 0) and np.all(w <= 1)
     assert end_taper(3, 5).tolist() == [0.0, 1.0, 0.0]
+
+
+def test_last_guard_pass_raises_what_is_below_the_ground(solver, stand):
+    sim = np.tile(stand, (9, 1))
+    out = sim.copy()
+    out[3:6, 2] -= np.array([0.02, 0.05, 0.03])  # three frames sunk into the ground
+    frames = np.arange(1, 8)
+    raise_window(solver, floors(solver, sim), out, frames)
+    for k in range(9):
+        assert solver.lowest_point(out[k]) >= min(0.0, solver.lowest_point(sim[k])) - 1e-9
+    np.testing.assert_array_equal(out[[0, 8]], sim[[0, 8]])  # outside the frames: untouched
+    before = out.copy()
+    raise_window(solver, floors(solver, sim), out, frames)  # nothing left to raise: no change
+    np.testing.assert_array_equal(out, before)

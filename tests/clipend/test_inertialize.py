@@ -1,4 +1,4 @@
-"""The inertialized end (issue 12): leg IK, the offset's decay, and the clip it makes."""
+"""The inertialized end: leg IK, the offset's decay, the feet's steps and the clip it makes."""
 
 from __future__ import annotations
 
@@ -7,9 +7,15 @@ import numpy as np
 import pytest
 
 from pipeline.clips import Clip, load_clip
-from pipeline.clipend import inertialize as et
+from pipeline.clipend import window
+from pipeline.clipend.clip import end_pose, transition_clip
+from pipeline.clipend.contact import CONTACT_HEIGHT
+from pipeline.clipend.curves import hermite5
+from pipeline.clipend.feet import STEP_MIN
+from pipeline.clipend.frames import simulated_frames
+from pipeline.clipend.inertialize import inertialize
 from pipeline.clipend.leg_ik import MAX_REACH, knee_angle, solver_for
-from pipeline.clipend.clip import end_pose, linear_end, simulated_frames, transition_clip
+from pipeline.clipend.linear import linear_end
 
 RIG = "humanoid30"
 
@@ -80,21 +86,21 @@ def test_ik_never_extrapolates_a_straight_leg(solver, stand):
 def test_hermite_bases():
     h = 1e-6
     for u, p, dp, v, dv in ((0.0, 0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.0, 1.0)):
-        hp, hv = et.hermite5(np.array([u]))
+        hp, hv = hermite5(np.array([u]))
         assert hp[0] == pytest.approx(p) and hv[0] == pytest.approx(v, abs=1e-12)
         a, b = (u - h, u) if u == 1.0 else (u, u + h)
-        slope_p = (et.hermite5(np.array([b]))[0] - et.hermite5(np.array([a]))[0]) / h
-        slope_v = (et.hermite5(np.array([b]))[1] - et.hermite5(np.array([a]))[1]) / h
+        slope_p = (hermite5(np.array([b]))[0] - hermite5(np.array([a]))[0]) / h
+        slope_v = (hermite5(np.array([b]))[1] - hermite5(np.array([a]))[1]) / h
         assert slope_p[0] == pytest.approx(dp, abs=1e-5)
         assert slope_v[0] == pytest.approx(dv, abs=1e-5)
 
 
 def test_window_follows_the_offset():
-    assert et.window_length(0.0, 1.0) == 0.0
-    assert et.window_length(0.01, 1.0) == et.MIN_WINDOW
-    assert et.window_length(0.2, 2.0) == pytest.approx(1.875 * 0.2 / et.PEAK_SPEED)
-    assert et.window_length(5.0, 2.0) == et.MAX_WINDOW
-    assert et.window_length(5.0, 0.3) == 0.3
+    assert window.window_length(0.0, 1.0) == 0.0
+    assert window.window_length(0.01, 1.0) == window.MIN_WINDOW
+    assert window.window_length(0.2, 2.0) == pytest.approx(1.875 * 0.2 / window.PEAK_SPEED)
+    assert window.window_length(5.0, 2.0) == window.MAX_WINDOW
+    assert window.window_length(5.0, 0.3) == 0.3
 
 
 def _made_clip(stand, fps=240.0, duration=0.8, lift=0.5):
@@ -113,7 +119,7 @@ def test_zero_offset_changes_nothing(stand):
     times, frames = simulated_frames(sim, 240.0)
     v = np.zeros(sim.qpos.shape[1] - 1)
     mujoco.mj_differentiatePos(solver_for(RIG).model, v, 1 / 240.0, sim.qpos[-2], sim.qpos[-1])
-    out = et.inertialize(RIG, sim, times, sim.qpos[-1], v)
+    out = inertialize(RIG, sim, times, sim.qpos[-1], v)
     np.testing.assert_array_equal(out, frames)
 
 
@@ -126,9 +132,9 @@ def test_position_and_velocity_continuous_at_both_ends_of_the_window(stand):
     goal[2] -= 0.05
     v_goal = np.zeros(len(goal) - 1)
     v_goal[6:12] = -0.2  # and arrives with another velocity
-    out = et.inertialize(RIG, sim, times, goal, v_goal)
+    out = inertialize(RIG, sim, times, goal, v_goal)
     np.testing.assert_array_equal(out[-1], goal)
-    W = et.window_length(et._bone_offset(solver_for(RIG), frames[-1], goal), times[-1])
+    W = window.window_length(window.bone_offset(solver_for(RIG), frames[-1], goal), times[-1])
     k0 = int(np.searchsorted(times, times[-1] - W))
     assert 5 < k0 < len(times) - 5
     np.testing.assert_array_equal(out[:k0], frames[:k0])  # untouched before the window
@@ -143,19 +149,46 @@ def test_position_and_velocity_continuous_at_both_ends_of_the_window(stand):
     assert np.abs(np.diff(vel[:, 7:13], axis=0)).max() < 0.05
 
 
-def test_clip_ends_on_the_goal_pose_with_planted_feet(stand_crouch):
-    x = stand_crouch.initial_guess()
-    clip = transition_clip(stand_crouch, x, fps=30, end="inertialize")
-    rollout = stand_crouch.simulate(x[None])[0]
-    res = stand_crouch.score(rollout)
-    goal = end_pose(stand_crouch, rollout.qpos[res.i_max])
-    np.testing.assert_array_equal(clip.qpos[-1], goal)
+def _inertialized(problem):
+    """The stand -> crouch guess's clip with the ``inertialize`` end, and the simulated motion
+    at its frames (times (F,), frames (F, 7 + J)) it starts from."""
+    x = problem.initial_guess()
+    clip = transition_clip(problem, x, fps=30, end="inertialize")
+    rollout = problem.simulate(x[None])[0]
+    res = problem.score(rollout)
+    sim = Clip("s", RIG, 1 / problem.frame_dt, rollout.qpos[: res.i_max + 1])
+    return x, clip, rollout.qpos[res.i_max], simulated_frames(sim, 30)
+
+
+def test_inertialized_clip_runs_from_the_start_state_to_the_goal_pose_above_the_ground(
+        stand_crouch):
+    _, clip, cut_q, (times, frames) = _inertialized(stand_crouch)
+    np.testing.assert_array_equal(clip.qpos[-1], end_pose(stand_crouch, cut_q))
     assert clip.notes["end"] == "inertialize"
-    sim = Clip("s", RIG, 1 / stand_crouch.frame_dt, rollout.qpos[: res.i_max + 1])
-    times, frames = simulated_frames(sim, 30)
     np.testing.assert_allclose(clip.qpos[0], frames[0], atol=1e-9)  # starts on the start state
     solver = solver_for(RIG)
     assert min(solver.lowest_point(q) for q in clip.qpos) > -0.005  # no body below ground
+
+
+def test_inertialized_end_steps_a_grounded_foot_that_moves_further_than_a_slide(stand_crouch):
+    # the achieved anchor puts the crouch's feet 8-11 cm from the simulated ones: more than
+    # STEP_MIN, so each foot, grounded all along in the simulation, is lifted and set down
+    # on the goal pose's foot instead of sliding there
+    _, clip, _, (times, frames) = _inertialized(stand_crouch)
+    solver = solver_for(RIG)
+    for leg in solver.legs:
+        sim_low = [solver.lowest_foot_point(leg, *solver.foot_frame(q, leg)) for q in frames]
+        low = [solver.lowest_foot_point(leg, *solver.foot_frame(q, leg)) for q in clip.qpos]
+        moved = np.linalg.norm(solver.foot_frame(clip.qpos[-1], leg)[0][:2]
+                               - solver.foot_frame(frames[-1], leg)[0][:2])
+        assert moved > STEP_MIN and max(sim_low) <= CONTACT_HEIGHT
+        assert max(low) > CONTACT_HEIGHT  # lifted off the ground: a step, not a slide
+        assert abs(low[-1] - low[0]) < CONTACT_HEIGHT  # and set down again
+
+
+def test_linear_end_is_the_thesis_blend_and_an_unknown_end_is_refused(stand_crouch):
+    x, _, cut_q, (times, frames) = _inertialized(stand_crouch)
+    goal = end_pose(stand_crouch, cut_q)
     linear = transition_clip(stand_crouch, x, fps=30, end="linear")
     np.testing.assert_allclose(linear.qpos, linear_end(frames, times, goal), atol=1e-12)
     with pytest.raises(ValueError, match="end must be one of"):

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from pipeline.clips import Clip, load_clip
-from pipeline.clipend import inertialize as et
+from pipeline.clipend.clip import end_pose, transition_clip
+from pipeline.clipend.contact import pivot_corner, planted_feet
+from pipeline.clipend.frames import sim_frames, simulated_frames
+from pipeline.clipend.inertialize import RAMP_TIME, inertialize
 from pipeline.clipend.leg_ik import solver_for
-from pipeline.clipend.placement import (anchor_foot, pivot_corner, planted_end, planted_feet,
-                                       planted_placement)
-from pipeline.clipend.clip import end_pose, simulated_frames, transition_clip
+from pipeline.clipend.placement import anchor_foot, planted_end, planted_placement
 
 RIG = "humanoid30"
 
@@ -83,7 +84,7 @@ def test_ground_velocity_is_inertialized_only_when_asked(ground_velocity):
     goal[7:10] += 0.1  # some offset, so there is a window
     v_goal = np.zeros(len(goal) - 1)
     v_goal[0:2] = (1.2, -0.3)  # the target walks off at 1.2 m/s, drifting right
-    out = et.inertialize(RIG, sim, times, goal, v_goal, ground_velocity=ground_velocity)
+    out = inertialize(RIG, sim, times, goal, v_goal, ground_velocity=ground_velocity)
     np.testing.assert_array_equal(out[-1], goal)  # ends on the goal pose either way
     v_last = (out[-1, :2] - out[-2, :2]) * fps
     want = (1.2, -0.3) if ground_velocity else (0.2, 0.0)
@@ -100,7 +101,7 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
     res = stand_crouch.score(rollout)
     sim = Clip("s", RIG, 1 / stand_crouch.frame_dt, rollout.qpos[: res.i_max + 1])
     times = simulated_frames(sim, 30)[0]
-    frames = et.sim_frames(solver.model, sim, times)[0]
+    frames = sim_frames(solver.model, sim, times)[0]
     goal, W = planted_end(solver, frames, times, end_pose(stand_crouch, frames[-1]))
     np.testing.assert_allclose(clip.qpos[-1], goal, atol=1e-12)  # the goal pose, placed
     # the anchor foot ends where the simulation planted it when the window started: the
@@ -112,7 +113,7 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
     p0, r0 = solver.foot_frame(frames[k0], leg)
     c = pivot_corner(solver, leg, p0, r0, frames[k0, :2])
     corner = (p0 + r0 @ c)[:2]
-    faded = k0 + int(np.ceil(et.RAMP_TIME * 30))
+    faded = k0 + int(np.ceil(RAMP_TIME * 30))
     assert faded < len(times) - 1
     moved = []
     for q in clip.qpos[faded:]:
@@ -124,7 +125,7 @@ def test_planted_end_ends_on_the_placed_goal_pose(stand_crouch, solver):
 
 
 def test_pivot_corner_is_the_front_inner_sole_corner(solver, crouch):
-    from pipeline.clipend.placement import heading_change, yaw_turn
+    from pipeline.clipend.curves import heading_change, yaw_turn
 
     for leg in solver.legs:
         p, r = solver.foot_frame(crouch, leg)
@@ -142,16 +143,3 @@ def test_pivot_corner_is_the_front_inner_sole_corner(solver, crouch):
     np.testing.assert_allclose(yaw_turn(np.array([1.0, 0, 0.3]), np.pi / 2), [0, 1.0, 0.3],
                                atol=1e-12)
 
-
-def test_last_guard_pass_raises_what_is_below_the_ground(solver, crouch):
-    sim = np.tile(crouch, (9, 1))
-    out = sim.copy()
-    out[3:6, 2] -= np.array([0.02, 0.05, 0.03])  # three frames sunk into the ground
-    frames = np.arange(1, 8)
-    et._raise_above(solver, sim, out, frames)
-    for k in range(9):
-        assert solver.lowest_point(out[k]) >= min(0.0, solver.lowest_point(sim[k])) - 1e-9
-    np.testing.assert_array_equal(out[[0, 8]], sim[[0, 8]])  # outside the frames: untouched
-    before = out.copy()
-    et._raise_above(solver, sim, out, frames)  # nothing left to raise: no change
-    np.testing.assert_array_equal(out, before)
