@@ -62,6 +62,7 @@ STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
 CASES = (STILL, OUT_OF_MOTION, INTO_MOTION)
 AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
 AUTO_SETTINGS = ("balance", "guess") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
+SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,9 @@ def defaults_table() -> str:
     """The per-case defaults as a Markdown table (docs/manifest.md carries it verbatim)."""
     rows = ["| setting | " + " | ".join(CASES) + " |", "|---|" + "---|" * len(CASES)]
     for s in ("balance", "guess") + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
-        rows.append(f"| `{s}` | " + " | ".join(
+        unit = SIGMA_UNITS.get(s.split(".")[-1], "") if s.startswith("sigma.") else ""
+        label = f"`{s}`" + (f" ({unit})" if unit else "") + ("" if s in AUTO_SETTINGS else
+                                                             ", not auto")
+        rows.append(f"| {label} | " + " | ".join(
             format_value(s, _case_value(DEFAULTS[c], s)) for c in CASES) + " |")
     return "\n".join(rows)

@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"shortest transition, s: the cut is searched from there on "
                              f"(default {policy.MIN_DURATION:g}; 0 = the thesis's cut over every "
                              f"frame)")
-    units = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
+    units = policy.SIGMA_UNITS
     for name in Sigmas.NAMES:
         what = " (the optional foot-slip goal)" if name in Sigmas.OPTIONAL else ""
         parser.add_argument(f"--sigma-{name}", type=float, default=None,

@@ -12,9 +12,6 @@ from __future__ import annotations
 from pipeline import defaults as policy
 from pipeline.manifest.model import Manifest, TransitionDef
 
-_UNITS = {"P": " m", "R": " m", "V": " m/s", "J": " m/s^3", "D": "", "S": " m/s"}
-
-
 def explain_lines(manifest: Manifest, chains) -> list[str]:
     """One block of lines per transition of ``manifest``; ``chains``: its expansion
     (``pipeline.jobs.expand``), for the samplers each transition runs."""
@@ -50,7 +47,7 @@ def _transition_lines(manifest: Manifest, tr: TransitionDef, samplers: str) -> l
 def _sigma(name: str, value: float, auto: frozenset[str], default: float) -> str:
     """'P 0.05 m (auto)', 'S off (auto)'."""
     text = policy.format_value(f"sigma.{name}", value)
-    unit = _UNITS[name] if text != "off" else ""
+    unit = f" {policy.SIGMA_UNITS[name]}" if text != "off" and policy.SIGMA_UNITS[name] else ""
     return f"{name} {text}{unit} ({_origin('sigma.' + name, auto, value, default)})"
 
 
