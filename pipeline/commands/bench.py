@@ -17,6 +17,7 @@ BENCHMARKS: dict[str, str] = {
     "quality": "exported clips vs the crossfade on the shipping targets (docs/design.md)",
     "graph": "a whole transition graph at reduced scale: evals/s, idle share, full projection",
     "retune": "warm vs cold re-runs of an edited stand -> crouch (sigma_J, footsteps)",
+    "thesis": "one of the thesis's six experiments: table, figure and report per case",
 }
 
 

@@ -1,6 +1,6 @@
 """Manifests: TOML files listing states, transitions, budgets and sweeps (DESIGN §9).
 
-``load_manifest(path, scale=1.0)`` reads and validates a manifest into a frozen ``Manifest``;
+``load_manifest(path, scale=1.0, budget_scale=1.0, repeats=None)`` reads and validates a manifest into a frozen ``Manifest``;
 every error is a ``ManifestError`` naming the file, the key path and what was expected. The
 format is documented in ``docs/manifest.md``. ``pipeline.jobs.expand`` turns a manifest into
 chains of runs. Nothing here writes files.
@@ -30,10 +30,13 @@ __all__ = [
 ]
 
 
-def load_manifest(path: str | Path, *, scale: float = 1.0, check_clips: bool = True) -> Manifest:
+def load_manifest(path: str | Path, *, scale: float = 1.0, budget_scale: float = 1.0,
+                  repeats: int | None = None, check_clips: bool = True) -> Manifest:
     """Read, validate and (``scale`` != 1) scale a manifest.
 
     scale: multiplies budgets (samples), random samples and repeats, each rounded, >= 1.
+    budget_scale: multiplies only budgets and random samples (after ``scale``).
+    repeats: sets every schedule's and the defaults' repeats (after ``scale``; None: keep).
     check_clips: also load every clip to check the state times lie inside them (needs the
     clip package; skipped silently when it is not installed), and build the scene to check no
     obstacle intersects a start pose (``Manifest.warnings`` lists those allowed).
@@ -41,10 +44,20 @@ def load_manifest(path: str | Path, *, scale: float = 1.0, check_clips: bool = T
     path = Path(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise ManifestError(f"--scale must be a number > 0, got {scale!r}", source=str(path))
+    if not (isinstance(budget_scale, (int, float)) and math.isfinite(budget_scale)
+            and budget_scale > 0):
+        raise ManifestError(f"--budget-scale must be a number > 0, got {budget_scale!r}",
+                            source=str(path))
+    if repeats is not None and not (isinstance(repeats, int) and repeats >= 1):
+        raise ManifestError(f"--repeats must be a whole number >= 1, got {repeats!r}",
+                            source=str(path))
     manifest = parse_manifest(read_toml(path), path).scaled(float(scale))
+    manifest = manifest.budget_scaled(float(budget_scale))
+    if repeats is not None:
+        manifest = manifest.with_repeats(repeats)
     for tr in manifest.transitions:
         if tr.settings.random_samples > tr.settings.samples:  # only after an odd rounding
-            raise ManifestError("random_samples exceeds samples after --scale",
+            raise ManifestError("random_samples exceeds samples after --scale/--budget-scale",
                                 field=f"transitions.{tr.name}", source=manifest.source)
     check_totals(manifest)
     _check_specs(manifest)

@@ -123,6 +123,8 @@ class Manifest:
     source: the manifest file (absolute); base_dir: where its relative paths were resolved;
     samplers / repeats: what unscheduled transitions run; sampler_options: extra
     ``SamplerConfig`` fields (name, value) for every sampler; scale: the ``--scale`` applied;
+    budget_scale: the ``--budget-scale`` applied (budgets and random samples only);
+    repeats_set: the ``--repeats`` applied to every schedule and the defaults (0: none);
     export_end: how exported clips reach the goal pose ("planted", "inertialize" or "linear").
     allow_start_overlap: the manifest's reason to accept obstacles that intersect a start
     pose ("" = refused); warnings: what validation accepted but the user should hear
@@ -144,6 +146,8 @@ class Manifest:
     sampler_options: tuple[tuple[str, float], ...] = ()
     description: str = ""
     scale: float = 1.0
+    budget_scale: float = 1.0
+    repeats_set: int = 0
     export_end: str = policy.END  # [export] end: the clip's end treatment (docs/export.md)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
@@ -167,6 +171,20 @@ class Manifest:
             repeats=scale_count(self.repeats, factor),
             scale=self.scale * factor,
         )
+
+    def budget_scaled(self, factor: float) -> "Manifest":
+        """Budgets and random samples times ``factor`` (rounded, >= 1); repeats unchanged."""
+        if factor == 1.0:
+            return self
+        return replace(self, transitions=tuple(replace(t, settings=t.settings.scaled(factor))
+                                               for t in self.transitions),
+                       budget_scale=self.budget_scale * factor)
+
+    def with_repeats(self, repeats: int) -> "Manifest":
+        """Every schedule and the unscheduled transitions run ``repeats`` times; budgets
+        unchanged. Run ids do not depend on the count, so repeat k keeps its id."""
+        return replace(self, schedules=tuple(replace(s, repeats=repeats) for s in self.schedules),
+                       repeats=repeats, repeats_set=repeats)
 
 
 def scale_count(count: int, factor: float) -> int:
