@@ -50,7 +50,8 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
     data = load_run_dir(run_dir)
     say("fitness curves and tables", 0.1)
     panels = _sampler_panels(data, None if raw else smoothing)
-    samplers_html = "".join(panels.values()) or '<p class="muted">No curves recorded yet.</p>'
+    samplers_html = _bench_figures(data.root) + ("".join(panels.values())
+                                                 or '<p class="muted">No curves recorded yet.</p>')
     views, renderer_name, note = _transitions(data, renderer, say)
     variants_html = _variants(data, renderer, say)
     say("writing the page", 0.95)
@@ -71,6 +72,21 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
     out.chmod(0o644)  # a page to share (temporary files are created 0600)
     say(f"report written: {out}", 1.0)
     return out
+
+
+def _bench_figures(root: Path) -> str:
+    """The PNG figures a benchmark left in ``RUN_DIR/bench/`` (``bench thesis``: the thesis's
+    figure of its case), inline, in name order; "" when there are none."""
+    import base64
+
+    folder = root / "bench"
+    out = []
+    for png in sorted(folder.glob("*.png")) if folder.is_dir() else []:
+        uri = "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode("ascii")
+        out.append(f'<figure data-kind="bench" data-file="{esc(png.name)}"><img src="{uri}" '
+                   f'alt="{esc(png.stem)}" style="max-width:100%"><figcaption class="caption">'
+                   f"bench/{esc(png.name)}</figcaption></figure>")
+    return "".join(out)
 
 
 def _sampler_sections(data: RunData, smoothing: int | None) -> str:

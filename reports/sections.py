@@ -229,18 +229,25 @@ def _files_block(v: TransitionView) -> str:
 def sampler_panel(title: str, caption: str, svg: str, panels: list[Panel],
                   tables: list[tuple[list[TableRow], float]]) -> str:
     samplers = [s.sampler for p in panels for s in p.series]
+    tested = any(math.isfinite(r.p_thesis) for trows, _ in tables for r in trows)
     rows, classes, attrs = [], [], []
     for panel, (trows, target) in zip(panels, tables):
         best = max((r.final_best for r in trows if math.isfinite(r.final_best)), default=None)
         for k, r in enumerate(trows):
             classes.append("group" if k == 0 else "")
             rows.append(_table_row(panel, r, k == 0, best, target, samplers))
+            if tested:  # the thesis pair's test, once per step
+                rows[-1].append(num(r.p_thesis, "{:.3g}") if k == 0 else "")
             attrs.append({"step": panel.step, "sampler": r.sampler, "runs": r.runs_ok,
                           "final": repr(r.final_best), "reach": "" if r.reach is None else r.reach,
-                          "evals-per-s": repr(r.evals_per_s), "failed": r.failed})
+                          "evals-per-s": repr(r.evals_per_s), "failed": r.failed,
+                          "p-thesis": repr(r.p_thesis)})
     head = ["step", "sampler", "runs", "mean final best (IQR)",
             f"samples to reach {BASELINE}'s final best", "evals/s", "failed"]
-    body = table(head, rows, numeric=(2, 3, 4, 5, 6), row_classes=classes, row_attrs=attrs,
+    if tested:
+        head.append("p, sequential vs independent (Mann-Whitney U)")
+    body = table(head, rows, numeric=(2, 3, 4, 5, 6, 7)[:len(head) - 1], row_classes=classes,
+                 row_attrs=attrs,
                  cls="sampler-table")
     first = panels[0]
     return (f'<div class="panel" id="curves-{slug(first.schedule)}-{slug(first.transition)}" '

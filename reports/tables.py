@@ -12,7 +12,10 @@ Table columns, per panel and sampler:
   (so the initial guess alone is 1 sample); None = not reached, and the whole column is None
   where the panel has no independent runs;
 - ``evals_per_s``: mean of the runs' ``evals_per_s`` (ok runs);
-- ``failed``: runs with status ``failed``.
+- ``failed``: runs with status ``failed``;
+- ``p_thesis``: the two-sided Mann-Whitney U test's p-value between the final bests of the
+  thesis's two samplers (``sequential``, ``independent``) in the panel, the same on every row
+  (NaN unless both have at least 2 runs).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from pipeline.motion.run_status import COMPLETED
 from reports.style import sampler_sort_key
 
 BASELINE = "independent"
+THESIS_PAIR = ("sequential", "independent")
 REACH_RTOL = 1e-12  # the baseline's own mean reaches its final value despite rounding
 
 
@@ -118,12 +122,28 @@ class TableRow:
     reach: int | None
     evals_per_s: float
     failed: int
+    p_thesis: float = math.nan
+
+
+def mann_whitney_p(a, b) -> float:
+    """Two-sided Mann-Whitney U p-value of the samples ``a`` and ``b`` (NaN if either has
+    fewer than 2 values; 1 if all values are one and the same)."""
+    from scipy.stats import mannwhitneyu
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) < 2 or len(b) < 2:
+        return math.nan
+    if np.all(a == a[0]) and np.all(b == a[0]):
+        return 1.0  # no difference at all (scipy's normal approximation divides by 0)
+    return float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
 
 
 def panel_table(panel: Panel) -> tuple[list[TableRow], float]:
     """The table rows of a panel and the baseline's mean final best (NaN without baseline)."""
     base = next((s for s in panel.series if s.sampler == BASELINE and s.curves.size), None)
     target = float(base.curves[:, -1].mean()) if base is not None else math.nan
+    finals_of = {s.sampler: s.curves[:, -1] for s in panel.series if s.curves.size}
+    p = mann_whitney_p(*(finals_of.get(name, []) for name in THESIS_PAIR))
     rows = []
     for s in panel.series:
         finals = s.curves[:, -1] if s.curves.size else np.array([])
@@ -133,5 +153,5 @@ def panel_table(panel: Panel) -> tuple[list[TableRow], float]:
             final_best=float(finals.mean()) if len(finals) else math.nan,
             final_q25=float(q25), final_q75=float(q75),
             reach=samples_to_reach(s.mean, target) if s.curves.size else None,
-            evals_per_s=s.evals_per_s, failed=s.failed))
+            evals_per_s=s.evals_per_s, failed=s.failed, p_thesis=p))
     return rows, target

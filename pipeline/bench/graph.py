@@ -26,14 +26,15 @@ import time
 from pathlib import Path
 
 from pipeline.bench.progress import progress_printer
+from pipeline.commands.scale_args import add_scale_arguments, scale_options
 from pipeline.paths import manifests_dir
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--manifest", default=str(manifests_dir() / "studio-graph.toml"),
                         help="the graph (default: manifests/studio-graph.toml)")
-    parser.add_argument("--scale", type=float, default=0.05, metavar="F",
-                        help="scale budgets and random samples (default 0.05)")
+    add_scale_arguments(parser, scale_default=0.05,
+                        scale_help="scale budgets, random samples and repeats (default 0.05)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="CPUs of the embedded Ray (default: all cores)")
     parser.add_argument("--address", default=None, metavar="ADDR",
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.jobs import expand, summarize
     from pipeline.manifest import load_manifest
 
-    manifest = load_manifest(args.manifest, scale=args.scale)
+    manifest = load_manifest(args.manifest, **scale_options(args))
     full = summarize(expand(load_manifest(args.manifest)))
     tmp = None if args.out else tempfile.mkdtemp(prefix="bench-graph-")
     out = Path(args.out or tmp) / "run"

@@ -40,6 +40,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from pipeline.commands.scale_args import add_scale_arguments, scale_options
 from pipeline.paths import manifests_dir
 
 WARM_HOLD_S = 0.5  # a warm-up task holds its worker so the next one lands on another
@@ -49,8 +50,7 @@ POLL_S = 0.02
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--manifest", default=str(manifests_dir() / "bench-scaling.toml"),
                         help="the workload (default: manifests/bench-scaling.toml)")
-    parser.add_argument("--scale", type=float, default=1.0, metavar="F",
-                        help="scale the workload's budgets and repeats")
+    add_scale_arguments(parser, scale_help="scale the workload's budgets and repeats")
     parser.add_argument("--rounds", type=int, default=3, metavar="N",
                         help="1-worker/2-worker phase pairs per measurement (default 3)")
     parser.add_argument("--no-plain", action="store_true",
@@ -198,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.jobs import expand
     from pipeline.manifest import load_manifest
 
-    chains = expand(load_manifest(args.manifest, scale=args.scale))
+    chains = expand(load_manifest(args.manifest, **scale_options(args)))
     rounds = max(args.rounds, 1)
     out = summarize(measure_ray(chains, rounds, _print))
     print(f"ratio 2/1 workers (median of {rounds} adjacent pairs): {out['ratio']:.2f} "

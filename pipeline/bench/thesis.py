@@ -11,11 +11,11 @@ changes the repeats (the thesis: 50 for cases 1-2, 15 for cases 3-6); ``--budget
 shrinks the budget per run (for a quick look); ``--samplers`` adds the project's samplers beside
 the thesis's ``sequential`` and ``independent``.
 
-Into the run directory it writes ``thesis/table.csv`` (``pipeline.bench.thesis_table``: per step
+Into the run directory it writes ``bench/thesis.csv`` (``pipeline.bench.thesis_table``: per step
 and sampler the mean final best with its interquartile range, the samples to reach the
 independent sampler's final mean, the Mann-Whitney U p-value between the thesis's two samplers),
-``thesis/figure.png`` (``pipeline.bench.thesis_figure``: the thesis's figure layout) and the
-HTML report (``report/index.html``: the same table in its sampler section, and the figure).
+``bench/thesis.png`` (``pipeline.bench.thesis_figure``: the thesis's figure layout) and the
+HTML report (``report/index.html``: the same table in its sampler section, with the figure).
 Last line: one JSON object, per case ``sequential_vs_independent`` (step -> ratio of the mean
 final bests), the ratios of every extra sampler, the budget, the repeats, the table's path.
 """
@@ -111,8 +111,8 @@ def run_case(case: str, args: argparse.Namespace, *, progress_fn=None) -> tuple[
                            progress_fn=progress_fn or progress_printer(case))
     wall = time.monotonic() - t0
     frame = thesis_table.read_table(out)
-    thesis_table.write_csv(frame, out / "thesis" / "table.csv")
-    thesis_figure.write_png(out, out / "thesis" / "figure.png", title=f"{case}: "
+    thesis_table.write_csv(frame, out / "bench" / "thesis.csv")
+    thesis_figure.write_png(out, out / "bench" / "thesis.png", title=f"{case}: "
                             f"{manifest.description} ({repeats} repeats of {budget} samples)")
     if not args.no_report:
         from reports import render_report
@@ -122,7 +122,7 @@ def run_case(case: str, args: argparse.Namespace, *, progress_fn=None) -> tuple[
     part = {"sequential_vs_independent": thesis_table.step_ratios(frame),
             **{f"{s}_vs_independent": thesis_table.step_ratios(frame, s) for s in extra},
             "budget": budget, "repeats": repeats, "evaluations": int(summary.evaluations),
-            "wall_s": round(wall, 1), "table": str(out / "thesis" / "table.csv")}
+            "wall_s": round(wall, 1), "table": str(out / "bench" / "thesis.csv")}
     return part, summary.runs_failed == 0 and not summary.interrupted
 
 

@@ -10,33 +10,21 @@ Columns of ``COLUMNS`` (one row per (schedule, transition, step, sampler)):
   thesis's two samplers (``sequential`` and ``independent``) in that step, the same on both
   rows of the step and on every other sampler's row (empty when a side has fewer than 2 runs).
 
-The numbers are those of the report's sampler section (``reports.tables``), read from the
+The numbers are those of the report's sampler section (``reports.tables``, where the test is
+computed with ``scipy.stats.mannwhitneyu``), read from the
 store, so an interrupted and resumed run gives the same table as an uninterrupted one.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-THESIS_SAMPLERS = ("sequential", "independent")
+THESIS_SAMPLERS = ("sequential", "independent")  # reports.tables.THESIS_PAIR
 COLUMNS = ("schedule", "transition", "step", "vary", "value", "sampler", "runs", "final_mean",
            "final_q25", "final_q75", "reach", "p_mannwhitney")
-
-
-def mann_whitney_p(a: np.ndarray, b: np.ndarray) -> float:
-    """Two-sided Mann-Whitney U p-value of samples ``a`` and ``b`` (nan if either has < 2)."""
-    from scipy.stats import mannwhitneyu
-
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if len(a) < 2 or len(b) < 2:
-        return math.nan
-    if np.all(a == a[0]) and np.all(b == a[0]):
-        return 1.0  # identical samples: no difference (scipy would warn on the ties)
-    return float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
 
 
 def table_frame(runs: pd.DataFrame, curves: dict[str, np.ndarray]) -> pd.DataFrame:
@@ -45,13 +33,10 @@ def table_frame(runs: pd.DataFrame, curves: dict[str, np.ndarray]) -> pd.DataFra
 
     rows = []
     for panel in build_panels(runs, curves):
-        finals = {s.sampler: s.curves[:, -1] for s in panel.series if s.curves.size}
-        p = mann_whitney_p(finals.get(THESIS_SAMPLERS[0], []), finals.get(THESIS_SAMPLERS[1], []))
-        trows, _ = panel_table(panel)
-        for r in trows:
+        for r in panel_table(panel)[0]:
             rows.append((panel.schedule, panel.transition, panel.step, panel.vary, panel.value,
                          r.sampler, r.runs_ok, r.final_best, r.final_q25, r.final_q75,
-                         r.reach, p))
+                         r.reach, r.p_thesis))
     frame = pd.DataFrame(rows, columns=list(COLUMNS))
     return frame.astype({"reach": "Int64"})
 

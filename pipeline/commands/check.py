@@ -17,20 +17,22 @@ import json
 import tomllib
 from pathlib import Path
 
+from pipeline.commands.scale_args import scale_flags
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run_dir", help="a run directory written by `python -m pipeline run`")
 
 
-def _origin(root: Path) -> tuple[str, float] | None:
-    """(manifest file, --scale) of the run: manifest.resolved.toml's [pipeline], else
+def _origin(root: Path) -> tuple[str, str] | None:
+    """(manifest file, its size flags) of the run: manifest.resolved.toml's [pipeline], else
     versions.json (either may be the damaged file)."""
     readers = (lambda: tomllib.loads((root / "manifest.resolved.toml").read_bytes().decode())
                ["pipeline"], lambda: json.loads((root / "versions.json").read_text()))
     for read in readers:
         try:
             meta = read()
-            return str(meta["source"]), float(meta.get("scale", 1.0))
+            return str(meta["source"]), scale_flags(meta)
         except (OSError, ValueError, KeyError, TypeError):
             continue
     return None
@@ -41,9 +43,8 @@ def _repair_command(root: Path) -> str:
     origin = _origin(root)
     if origin is None:
         return f"python -m pipeline run MANIFEST --out {root}"
-    source, scale = origin
-    return f"python -m pipeline run {source} --out {root}" + \
-        (f" --scale {scale:g}" if scale != 1 else "")
+    source, flags = origin
+    return f"python -m pipeline run {source} --out {root}" + flags
 
 
 def run(args: argparse.Namespace) -> int:

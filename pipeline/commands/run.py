@@ -22,17 +22,20 @@ import importlib
 import sys
 from pathlib import Path
 
+from pipeline.commands import scale_args
+from pipeline.commands.scale_args import add_scale_arguments, scale_options
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("manifest", help="the manifest TOML file")
     parser.add_argument("--out", metavar="DIR", default=None,
-                        help="run directory (default runs/<name>, runs/<name>-x<F> with --scale)")
+                        help="run directory (default runs/<name>, runs/<name>-x<F> with --scale, "
+                        "-b<F> with --budget-scale, -r<N> with --repeats)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="CPUs of the embedded local Ray (default: all cores)")
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="join an existing Ray cluster (HOST:PORT from `ray start --head`)")
-    parser.add_argument("--scale", type=float, default=1.0, metavar="F",
-                        help="multiply budgets, random samples and repeats by F (rounded, >= 1)")
+    add_scale_arguments(parser)
     parser.add_argument("--force", action="store_true",
                         help="discard the run directory's runs and start over (without it, a "
                              "directory of another manifest's run keeps what is unchanged)")
@@ -110,8 +113,9 @@ class ProgressView:
                                highlight=False)
 
 
-def default_out(name: str, scale: float) -> Path:
-    return Path("runs") / (name if scale == 1 else f"{name}-x{scale:g}")
+def default_out(manifest) -> Path:
+    """``runs/<name>``, with ``-x<F>``, ``-b<F>``, ``-r<N>`` for the sizes applied."""
+    return scale_args.default_out(manifest)
 
 
 def _post_steps(run_dir: Path, args: argparse.Namespace, console) -> bool:
@@ -195,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.manifest import load_manifest
     from pipeline.runner import run_manifest
 
-    manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2
+    manifest = load_manifest(args.manifest, **scale_options(args))  # ManifestError -> exit 2
     for warning in manifest.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.workers is not None and (args.workers < 1 or args.address):
@@ -203,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
               f"(a cluster joined with --address uses all its CPUs), got {args.workers}",
               file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else default_out(manifest.name, manifest.scale)
+    out = Path(args.out) if args.out else default_out(manifest)
     console = Console(stderr=False)
     if not args.no_estimate:
         _print_projection(manifest, args, console)

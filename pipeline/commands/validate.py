@@ -14,11 +14,12 @@ import argparse
 import os
 import sys
 
+from pipeline.commands.scale_args import add_scale_arguments, scale_options
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("manifest", help="the manifest TOML file")
-    parser.add_argument("--scale", type=float, default=1.0, metavar="F",
-                        help="multiply budgets, random samples and repeats by F (rounded, >= 1)")
+    add_scale_arguments(parser)
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="workers to estimate the wall time for (default: all cores)")
     parser.add_argument("--no-calibrate", action="store_true",
@@ -48,7 +49,9 @@ def _print_manifest(manifest, chains) -> int:
     s = summarize(chains)
     print(f"manifest     {manifest.name}  ({manifest.source})")
     print(f"rig          {manifest.rig}, seed {manifest.seed}"
-          + (f", scale {manifest.scale:g}" if manifest.scale != 1 else ""))
+          + (f", scale {manifest.scale:g}" if manifest.scale != 1 else "")
+          + (f", budget scale {manifest.budget_scale:g}" if manifest.budget_scale != 1 else "")
+          + (f", repeats {manifest.repeats_set}" if manifest.repeats_set else ""))
     print(f"states       {len(manifest.states)}: "
           + ", ".join(f"{st.name} ({os.path.basename(st.clip)} @ {st.at:g} s)"
                       for st in manifest.states))
@@ -145,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.jobs import expand
     from pipeline.manifest import load_manifest
 
-    manifest = load_manifest(args.manifest, scale=args.scale)  # ManifestError -> exit 2 (cli)
+    manifest = load_manifest(args.manifest, **scale_options(args))  # ManifestError -> exit 2
     for warning in manifest.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     chains = expand(manifest)

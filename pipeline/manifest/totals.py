@@ -29,7 +29,10 @@ def run_counts(manifest: Manifest) -> tuple[int, int]:
 
 def check_totals(manifest: Manifest) -> None:
     """Raise a ManifestError naming the first bound the (scaled) manifest exceeds."""
-    scaled = f" after --scale {manifest.scale:g}" if manifest.scale != 1 else ""
+    sizes = [f"--scale {manifest.scale:g}"] if manifest.scale != 1 else []
+    sizes += [f"--budget-scale {manifest.budget_scale:g}"] if manifest.budget_scale != 1 else []
+    sizes += [f"--repeats {manifest.repeats_set}"] if manifest.repeats_set else []
+    scaled = f" after {' '.join(sizes)}" if sizes else ""
 
     def fail(message: str, field: str | None) -> ManifestError:
         return ManifestError(message + scaled, field=field, source=manifest.source)

@@ -40,11 +40,22 @@ def versions() -> dict[str, str]:
     return out
 
 
+def split_sizes(manifest: Manifest) -> dict:
+    """``budget_scale`` and ``repeats`` (``--budget-scale``, ``--repeats``), where applied."""
+    out: dict = {}
+    if manifest.budget_scale != 1:
+        out["budget_scale"] = manifest.budget_scale
+    if manifest.repeats_set:
+        out["repeats"] = manifest.repeats_set
+    return out
+
+
 def resolved_text(manifest: Manifest, fp: str) -> str:
     """``manifest.resolved.toml``: the resolved manifest plus a ``[pipeline]`` table."""
     data = to_dict(manifest)
     data["pipeline"] = {"fingerprint": fp, "version": pipeline.__version__,
-                        "scale": manifest.scale, "source": manifest.source}
+                        "scale": manifest.scale, **split_sizes(manifest),
+                        "source": manifest.source}
     return dumps_toml(data, header="Written by `python -m pipeline run`: the manifest with "
                                    "every default applied.\nIt is itself a valid manifest.")
 
@@ -91,7 +102,8 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
 
             store.prepare(fp, resolved_text(manifest, fp),
                           {"manifest": manifest.name, "source": manifest.source,
-                           "scale": manifest.scale, **versions()}, force=force,
+                           "scale": manifest.scale, **split_sizes(manifest), **versions()},
+                          force=force,
                           run_ids=run_ids, grow=True)
             apply_library(store, delta)
             if repair(store, notify):  # a damaged warm chain's first step needs its state again
