@@ -59,7 +59,22 @@ def test_thesis_samplers_match_their_golden_rows(name, case):
         rows = CASES[case](name)
         assert sorted(golden.files) == sorted(rows)
         for key, value in rows.items():
-            assert np.array_equal(golden[key], value), key
+            _assert_golden(golden[key], value, key)
+
+
+def _assert_golden(expected: np.ndarray, got: np.ndarray, key: str) -> None:
+    """Exact for kinds and shapes; floats to 1e-12 relative.
+
+    numpy's vectorised math (exp, sums) picks its kernels by processor, so the same code and seed
+    differ in the last bit or two (relative 1e-16..4e-15) between an Intel and an AMD machine. A
+    change of the method moves results far more than that; bit-identity across worker counts on
+    one machine is checked by the runner's tests.
+    """
+    assert expected.shape == got.shape and expected.dtype.kind == got.dtype.kind, key
+    if expected.dtype.kind == "f":
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=0.0, err_msg=key)
+    else:
+        assert np.array_equal(expected, got), key
 
 
 if __name__ == "__main__":
