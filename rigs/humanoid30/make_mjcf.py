@@ -50,7 +50,7 @@ JOINTS = {
 }
 GROUP = {"Spine": "other", "Head": "other", "UpperArm": "arms", "LowerArm": "arms", "Hand": "arms",
          "UpperLeg": "legs", "LowerLeg": "legs", "Foot": "legs"}
-IMPORTANCE = {"Hips": 1, "Spine": 1, "Head": 2}  # arms and legs: 2 (DESIGN §3)
+IMPORTANCE = {"Hips": 1, "Spine": 1, "Head": 2}  # arms and legs: 2 (docs/design.md#rig)
 
 
 def mirror_axis(kind: str, axis):
@@ -231,7 +231,7 @@ def write_bones():
     """bones.toml: rig bone -> MuJoCo body and joints, torque group, importance k_j."""
     out = [
         "# humanoid30 bone map: each rig bone (= Unity Mecanim humanoid bone name) -> MuJoCo body,",
-        "# its hinge joints in order, torque group and pose-goal importance k_j (DESIGN §3).",
+        "# its hinge joints in order, torque group and pose-goal importance k_j (docs/design.md#rig).",
         "# Written by make_mjcf.py; rest offsets are read from the MJCF body positions.",
         "",
         "[rig]",
