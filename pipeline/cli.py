@@ -12,12 +12,13 @@ import argparse
 import importlib
 import sys
 
+from pipeline.commands.bench import BENCHMARKS
 from pipeline.errors import PipelineError
 
 # command name -> (module under pipeline.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("evaluate", "evaluate one transition's initial guess and print its goal parts"),
-    "bench": ("bench", "run a benchmark (eval, sampler, scaling) and print its numbers"),
+    "bench": ("bench", f"run a benchmark ({', '.join(BENCHMARKS)}) and print its numbers"),
     "validate": ("validate", "check a manifest and print what it would run"),
     "run": ("run", "run a manifest on Ray into a run directory"),
     "export": ("export", "export a run directory's best clips as GLB/BVH"),

@@ -33,19 +33,27 @@ def foot_sliding(foot_points: np.ndarray, fps: float,
 
     foot_points: (F, n_feet, P, 3) world positions of each foot's box corners per frame.
     """
+    speed, grounded = sliding_speeds(foot_points, fps, contact_height)
+    if speed.shape[0] < 1 or not grounded.any():
+        return math.nan
+    return float(speed[grounded].mean())
+
+
+def sliding_speeds(foot_points: np.ndarray, fps: float,
+                   contact_height: float = CONTACT_HEIGHT) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame interval and foot (F - 1, n_feet): the sliding speed (m/s, the slowest of the
+    corners grounded at both ends; inf where none is) and whether the foot is grounded.
+
+    foot_points: (F, n_feet, P, 3) world positions of each foot's box corners per frame.
+    """
     p = np.asarray(foot_points, dtype=float)
     if p.ndim != 4 or p.shape[-1] != 3:
         raise ValueError(f"expected foot points of shape (F, feet, P, 3), got {p.shape}")
-    if p.shape[0] < 2:
-        return math.nan
     low = p[..., 2] <= contact_height  # (F, feet, P)
     both = low[:-1] & low[1:]  # (F-1, feet, P): corner grounded at both ends
     speed = np.linalg.norm(np.diff(p[..., :2], axis=0), axis=-1) * fps  # (F-1, feet, P)
     speed = np.where(both, speed, np.inf)
-    grounded = both.any(axis=-1)  # (F-1, feet)
-    if not grounded.any():
-        return math.nan
-    return float(speed.min(axis=-1)[grounded].mean())
+    return speed.min(axis=-1, initial=np.inf), both.any(axis=-1)
 
 
 def ground_penetration(lowest_z: np.ndarray) -> float:
@@ -80,8 +88,14 @@ def mean_squared_jerk(body_pos: np.ndarray, fps: float) -> float:
     p = np.asarray(body_pos, dtype=float)
     if p.shape[0] < 4:
         return math.nan
-    jerk = np.diff(p, n=3, axis=0) * fps ** 3
-    return float(np.mean(np.sum(jerk ** 2, axis=-1)))
+    return float(np.mean(squared_jerk(p, fps)))
+
+
+def squared_jerk(body_pos: np.ndarray, fps: float) -> np.ndarray:
+    """(F - 3, B) |d^3 p / dt^3|^2 ((m/s^3)^2) per frame (the third difference over frames
+    k..k+3) and bone; body_pos: (F, B, 3)."""
+    jerk = np.diff(np.asarray(body_pos, dtype=float), n=3, axis=0) * fps ** 3
+    return np.sum(jerk ** 2, axis=-1)
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,9 @@ BENCHMARKS: dict[str, str] = {
     "graph": "a whole transition graph at reduced scale: evals/s, idle share, full projection",
     "retune": "warm vs cold re-runs of an edited stand -> crouch (sigma_J, footsteps)",
     "thesis": "one of the thesis's six experiments: table, figure and report per case",
+    "moving": "one transition (out of a walk by default) optimized per seed in process: "
+              "falls, end-pose error, sliding vs the crossfade",
+    "end-profile": "where an exported run's end treatment adds jerk and foot sliding",
 }
 
 
@@ -27,9 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for name, help_text in BENCHMARKS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         try:
-            mod = importlib.import_module(f"pipeline.bench.{name}")
+            mod = importlib.import_module(_module(name))
         except ModuleNotFoundError as exc:
-            if exc.name != f"pipeline.bench.{name}":
+            if exc.name != _module(name):
                 raise
             p.set_defaults(_bench_missing=True)
             continue
@@ -40,4 +43,9 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "_bench_missing", False):
         print(f"error: benchmark {args.bench!r} is not available in this build")
         return 2
-    return importlib.import_module(f"pipeline.bench.{args.bench}").run(args)
+    return importlib.import_module(_module(args.bench)).run(args)
+
+
+def _module(name: str) -> str:
+    """The module of benchmark ``name`` (a dash in the command is an underscore in Python)."""
+    return f"pipeline.bench.{name.replace('-', '_')}"

@@ -9,8 +9,8 @@ A simulated clip *falls* when, on any of its frames up to the cut,
   lower, in which case below ``LOW_TARGET_FRACTION`` of the target's hips height.
 
 The standing height is the higher of the start's and the goal's hips height (m). Pure functions
-on arrays (F frames, B bone bodies), so they serve the problem's rollouts, the probes under
-``benchmarks/`` and the quality benchmark alike.
+on arrays (F frames, B bone bodies), so they serve the problem's rollouts, ``bench moving``
+and ``bench quality`` alike.
 """
 
 from __future__ import annotations

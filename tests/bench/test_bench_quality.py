@@ -17,10 +17,21 @@ def test_quick_bench_prints_every_transition_and_the_json_keys(tmp_path, capsys)
     assert list(result) == names + ["worst"]
     for name in names + ["worst"]:
         assert tuple(result[name]) == quality.KEYS
+    with_clip = []
     for name in names:
         assert any(line.startswith(f"== {name}:") for line in text)
-        # the exported clip ends exactly on the goal pose
-        assert result[name]["end_pose_error_m"] is None or result[name]["end_pose_error_m"] < 1e-6
+        if (out / "clips" / name / "transition.glb").is_file():
+            with_clip.append(name)
+            # measured: the exported clip ends exactly on the goal pose, and the numbers
+            # that need no grounded foot are there
+            assert result[name]["end_pose_error_m"] < 1e-6
+            assert result[name]["penetration_m"] >= 0.0
+            assert result[name]["jerk_ratio_vs_unblended"] > 0.0
+        else:  # no clip (no ok run): nothing measured
+            assert set(result[name].values()) == {None}
+    assert with_clip, "no transition exported a clip: the bench measured nothing"
+    assert result["worst"]["end_pose_error_m"] == max(result[n]["end_pose_error_m"]
+                                                      for n in with_clip)
     assert any("verdict:" in line for line in text)
     assert (out / "clips" / "stand-crouch" / "transition.glb").is_file()  # exported as `run`
     # resumes: a second call runs nothing again and prints the same numbers

@@ -3,24 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from pipeline.clips import load_clip
 from pipeline.clipend.curves import end_taper
 from pipeline.clipend.ground import LIFT_SMOOTHING, floors, lift_above_ground, raise_window
-from pipeline.clipend.leg_ik import solver_for
-
-RIG = "humanoid30"
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return solver_for(RIG)
-
-
-@pytest.fixture(scope="module")
-def stand():
-    return load_clip("stand", rig=RIG).sample(1.0)
 
 
 def _sinking(solver, stand, depth: float, n: int = 31) -> np.ndarray:

@@ -20,16 +20,6 @@ from pipeline.clipend.linear import linear_end
 RIG = "humanoid30"
 
 
-@pytest.fixture(scope="module")
-def solver():
-    return solver_for(RIG)
-
-
-@pytest.fixture(scope="module")
-def stand():
-    return load_clip("stand", rig=RIG).sample(1.0)
-
-
 def test_knee_angle_by_hand():
     # l1 = l2 = 0.4 m, hip-ankle 0.4 sqrt(2): a right angle inside, 90 degrees of flex
     assert knee_angle(0.4 * np.sqrt(2), 0.4, 0.4, 0.0, 3.0) == pytest.approx(np.pi / 2)

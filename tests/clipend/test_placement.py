@@ -12,20 +12,9 @@ from pipeline.clipend.clip import end_pose, transition_clip
 from pipeline.clipend.contact import pivot_corner, planted_feet
 from pipeline.clipend.frames import sim_frames, simulated_frames
 from pipeline.clipend.inertialize import RAMP_TIME, inertialize
-from pipeline.clipend.leg_ik import solver_for
 from pipeline.clipend.placement import anchor_foot, planted_end, planted_placement
 
 RIG = "humanoid30"
-
-
-@pytest.fixture(scope="module")
-def solver():
-    return solver_for(RIG)
-
-
-@pytest.fixture(scope="module")
-def crouch():
-    return load_clip("crouch", rig=RIG).sample(0.0)
 
 
 def _feet(solver, q):
@@ -75,8 +64,7 @@ def _moving_clip(stand, fps=240.0, duration=0.8):
 
 
 @pytest.mark.parametrize("ground_velocity", [False, True])
-def test_ground_velocity_is_inertialized_only_when_asked(ground_velocity):
-    stand = load_clip("stand", rig=RIG).sample(1.0)
+def test_ground_velocity_is_inertialized_only_when_asked(ground_velocity, stand):
     sim = _moving_clip(stand)
     fps = 240.0
     times, frames = simulated_frames(sim, fps)
