@@ -5,7 +5,8 @@ that turns "auto" into values: the manifest reader (``pipeline.manifest.motion_d
 ``evaluate`` and the benches call it; help texts and the docs take their numbers from these
 constants (``tests/test_docs_defaults.py`` checks the docs against them).
 
-The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
+Who resolves: the manifest reader, for every transition (``resolve``); ``evaluate`` and any
+bench that builds its own spec (``resolve_spec``). The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
 winner of ``bench optimizer``), ``SCHEDULE_SAMPLER`` (what a schedule without ``samplers``
 runs: the thesis's chained sampler), ``MIN_DURATION`` (s, the shortest transition: the cut is
 searched from there on; the thesis manifests set 0) and ``END`` (how an exported clip reaches
@@ -41,13 +42,13 @@ returns a ``Motion``, which says the case and why. Nothing in the core imports t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Mapping
 
 from pipeline.errors import ConfigError, PipelineError
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
-from pipeline.motion.spec import Sigmas
+from pipeline.motion.spec import Sigmas, TransitionSpec
 
 AUTO = "auto"  # the explicit marker: "chosen per transition by this policy"
 
@@ -102,9 +103,9 @@ class Motion:
         return self.case != STILL
 
     def why(self, source: str = "source", target: str = "target") -> str:
-        """'out of motion: walk 1.18 m/s > 0.25 m/s, crouch 0.00 m/s <= 0.25 m/s'."""
-        return f"{self.case}: {_compare(source, self.source_speed, self.threshold)}, " \
-               f"{_compare(target, self.target_speed, self.threshold)}"
+        """'out of motion (walk 1.18 m/s > 0.25 m/s, crouch 0.00 m/s <= 0.25 m/s)'."""
+        return f"{self.case} ({_compare(source, self.source_speed, self.threshold)}, " \
+               f"{_compare(target, self.target_speed, self.threshold)})"
 
 
 def _compare(name: str, speed: float, threshold: float) -> str:
@@ -170,6 +171,17 @@ def resolve(motion: Motion, *, sigmas: Mapping[str, float | str] | None = None,
     auto |= {k for k, v in (("balance", balance), ("guess", guess)) if v == AUTO}
     return Resolved(motion, Sigmas(**values), d.balance if balance == AUTO else balance,
                     d.guess if guess == AUTO else guess, frozenset(auto))
+
+
+def resolve_spec(spec: TransitionSpec, *, sigmas: Mapping[str, float | str] | None = None,
+                 balance: BalanceGains | None | str = AUTO,
+                 guess: CrossfadeGuess | None | str = AUTO) -> tuple[TransitionSpec, Resolved]:
+    """``spec`` with its sigmas, balance layer and guess resolved (``classify`` then
+    ``resolve``; the arguments as ``resolve``'s, a sigma not given is "auto"): what
+    ``evaluate`` and a bench that builds its own spec run. Returns the spec and the why."""
+    r = resolve(classify(spec.rig, spec.source, spec.target, spec.velocity_window),
+                sigmas=sigmas, balance=balance, guess=guess)
+    return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess), r
 
 
 def auto_text(setting: str) -> str:

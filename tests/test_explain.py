@@ -45,7 +45,7 @@ def _blocks(text: str) -> dict[str, list[str]]:
     """transition name -> its explain lines (the first says the case and why)."""
     blocks: dict[str, list[str]] = {}
     for line in text.splitlines():
-        if m := re.match(r"^  (\S+): ((still|out of motion|into motion): .*)$", line):
+        if m := re.match(r"^  (\S+): ((still|out of motion|into motion) \(.*\))$", line):
             blocks[m.group(1)] = [m.group(2)]
         elif line.startswith("    ") and blocks:
             blocks[list(blocks)[-1]].append(line.strip())
@@ -63,10 +63,10 @@ def test_explain_says_what_each_transition_got_and_why(tmp_path, capsys):
     blocks = _blocks(capsys.readouterr().out)
     assert list(blocks) == ["stand-crouch", "walk-crouch", "crouch-walk"]
     still, out, into = blocks["stand-crouch"], blocks["walk-crouch"], blocks["crouch-walk"]
-    assert still[0].startswith("still: stand ") and "<= 0.25 m/s" in still[0]
-    assert out[0].startswith("out of motion: walk ")
+    assert still[0].startswith("still (stand ") and "<= 0.25 m/s" in still[0]
+    assert out[0].startswith("out of motion (walk ")
     assert _speed(out[0], "walk") > policy.MOVING_SPEED >= _speed(out[0], "crouch")
-    assert into[0].startswith("into motion: crouch ") and _speed(into[0], "walk") > 1.0
+    assert into[0].startswith("into motion (crouch ") and _speed(into[0], "walk") > 1.0
     moving = policy.DEFAULTS[policy.OUT_OF_MOTION].sigmas
     assert "P 0.1 m (set)" in out[1] and f"J {moving.J:g} m/s^3 (auto)" in out[1]
     assert f"S {moving.S:g} m/s (auto)" in out[1] and "V 0.4 m/s (default)" in out[1]

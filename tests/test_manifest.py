@@ -424,3 +424,32 @@ to = "stand"
     specs = {c.runs[0].transition: c.runs[0].spec for c in expand(load(tmp_path, text), "1")}
     assert specs["walk-crouch"].sigmas.P == 0.05
     assert specs["walk-stand"].sigmas.P == 0.3 and specs["stand-crouch"].sigmas.P == 0.3
+
+
+def test_sigma_r_auto_takes_the_policys_root_goal_back(tmp_path):
+    """The root goal's sigma is a policy entry too: unset or "auto" it is the transition's
+    case default (pipeline.defaults), a [defaults] value is inherited, a number wins."""
+    from pipeline.defaults import DEFAULTS, OUT_OF_MOTION, STILL
+
+    text = BASE[:BASE.index("[[schedules]]")].replace(
+        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]') + """
+[[transitions]]
+from = "walk"
+to = "crouch"
+sigma = { R = "auto" }
+[[transitions]]
+from = "walk"
+to = "stand"
+[[transitions]]
+from = "crouch"
+to = "stand"
+sigma = { R = 0.3 }
+"""
+    m = load(tmp_path, text)
+    specs = {c.runs[0].transition: c.runs[0].spec for c in expand(m, "1")}
+    assert specs["walk-crouch"].sigmas.R == DEFAULTS[OUT_OF_MOTION].sigmas.R
+    assert math.isinf(specs["walk-stand"].sigmas.R)  # [defaults] R = "off"
+    assert specs["crouch-stand"].sigmas.R == 0.3
+    unset = load(tmp_path, text.replace('sigma = { J = 50, R = "off" }', ''))
+    assert unset.transitions[0].settings.sigmas.R == DEFAULTS[STILL].sigmas.R
+    assert "sigma.R" in unset.transitions[0].resolution.auto

@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
                           heading=args.heading, control_points=args.control_points,
                           min_duration=(policy.MIN_DURATION if args.min_duration is None
                                         else args.min_duration))
-    spec = _motion_settings(spec, args)
+    spec, why = _motion_settings(spec, args)
     sigmas = spec.sigmas
     problem = build_problem(spec)
     r = problem.evaluate(problem.initial_guess())
@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
           f"K = {spec.control_points}, D = {problem.dim}")
     print(f"sigmas: P={_f(sigmas.P)} m, R={_f(sigmas.R)} m, V={_f(sigmas.V)} m/s, "
           f"J={_f(sigmas.J)} m/s^3, D={_f(sigmas.D)}")
+    print(f"defaults for {why.motion.why(args.source, args.target)}")
     print(f"balance layer {'on' if spec.balance else 'off'}, initial guess "
           f"{'crossfade' if spec.guess else 'thesis'}")
     print(f"initial guess fitness f = {r.fitness:.6f}  ({r.status}{': ' + r.reason if r.reason else ''})")
@@ -115,19 +116,15 @@ def run(args: argparse.Namespace) -> int:
 
 def _motion_settings(spec, args: argparse.Namespace):
     """The spec with the sigmas, --balance and --guess resolved by the defaults policy
-    (``pipeline.defaults``: an option left unset is "auto")."""
-    from dataclasses import replace
-
+    (``pipeline.defaults``: an option left unset is "auto"), and why (``Resolved``)."""
     from pipeline.motion.balance import BalanceGains
     from pipeline.motion.guesses import CrossfadeGuess
 
-    motion = policy.classify(spec.rig, spec.source, spec.target, spec.velocity_window)
     sigmas = {n: getattr(args, f"sigma_{n}") for n in Sigmas.NAMES}
-    r = policy.resolve(
-        motion, sigmas={n: policy.AUTO if v is None else v for n, v in sigmas.items()},
+    return policy.resolve_spec(
+        spec, sigmas={n: policy.AUTO if v is None else v for n, v in sigmas.items()},
         balance={"on": BalanceGains(), "off": None}.get(args.balance, policy.AUTO),
         guess={"crossfade": CrossfadeGuess(), "thesis": None}.get(args.guess, policy.AUTO))
-    return replace(spec, balance=r.balance, guess=r.guess, sigmas=r.sigmas)
 
 
 def _f(v: float) -> str:

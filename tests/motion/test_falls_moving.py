@@ -70,8 +70,8 @@ def test_a_transition_moves_when_either_end_does_and_says_why():
     assert (still.moves, out.moves, into.moves) == (False, True, True)
     assert out.source_speed > 1.0 and out.target_speed < 0.01  # a walk at about 1.2 m/s
     assert (into.source_speed, into.target_speed) == (out.target_speed, out.source_speed)
-    assert out.why("walk", "crouch") == (f"out of motion: walk {out.source_speed:.2f} m/s > 0.25 "
-                                         f"m/s, crouch {out.target_speed:.2f} m/s <= 0.25 m/s")
+    assert out.why("walk", "crouch") == (f"out of motion (walk {out.source_speed:.2f} m/s > 0.25 "
+                                         f"m/s, crouch {out.target_speed:.2f} m/s <= 0.25 m/s)")
 
 
 def test_an_unloadable_clip_names_the_end_it_is_at():
