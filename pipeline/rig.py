@@ -17,6 +17,7 @@ import numpy as np
 
 from pipeline.errors import RigError, suggest
 from pipeline.paths import rigs_dir
+from pipeline.shipped import lookup
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,8 @@ class Rig:
 
 
 def available_rigs() -> list[str]:
+    if not rigs_dir().is_dir():
+        return []
     return sorted(p.name for p in rigs_dir().iterdir() if (p / "bones.toml").is_file())
 
 
@@ -96,16 +99,12 @@ def available_rigs() -> list[str]:
 def load_rig(name: str) -> Rig:
     """Load ``rigs/<name>/`` (cached per process). Unknown names raise ``RigError``."""
     folder = rigs_dir() / name
-    if not (folder / "bones.toml").is_file():
-        valid = available_rigs()
-        raise RigError(f"unknown rig {name!r}{suggest(name, valid)}; available: {', '.join(valid)}",
-                       field="rig")
+    bones_text, xml = lookup("rig", name) or rig_texts(name)
     try:
-        meta = tomllib.loads((folder / "bones.toml").read_text())
+        meta = tomllib.loads(bones_text)
     except tomllib.TOMLDecodeError as exc:
         raise RigError(f"{folder / 'bones.toml'}: {exc}", field="rig") from exc
     info = meta["rig"]
-    xml = (folder / info["model"]).read_text()
     model = mujoco.MjModel.from_xml_string(xml)
     bones = tuple(Bone(name=k, body=v["body"], parent=v["parent"], joints=tuple(v["joints"]),
                        group=v["group"], importance=float(v["importance"]))
@@ -113,6 +112,22 @@ def load_rig(name: str) -> Rig:
     # bones in body-id order, so per-bone arrays are plain slices of MuJoCo's per-body arrays
     bones = tuple(sorted(bones, key=lambda b: model.body(b.body).id))
     return _assemble(name, folder, xml, model, bones, info)
+
+
+def rig_texts(name: str) -> tuple[str, str]:
+    """The texts of ``rigs/<name>/bones.toml`` and of the MJCF file it names (what
+    ``load_rig`` reads, and what the driver ships to the workers: ``pipeline.shipped``)."""
+    folder = rigs_dir() / name
+    if not (folder / "bones.toml").is_file():
+        valid = available_rigs()
+        raise RigError(f"unknown rig {name!r}{suggest(name, valid)}; available: {', '.join(valid)}",
+                       field="rig")
+    bones_text = (folder / "bones.toml").read_text()
+    try:
+        model_file = tomllib.loads(bones_text)["rig"]["model"]
+    except (tomllib.TOMLDecodeError, KeyError, TypeError) as exc:
+        raise RigError(f"{folder / 'bones.toml'}: {exc}", field="rig") from exc
+    return bones_text, (folder / model_file).read_text()
 
 
 def _assemble(name, folder, xml, model, bones, info) -> Rig:

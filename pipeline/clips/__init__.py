@@ -15,6 +15,7 @@ from pipeline.clips.clip import Clip, check_file_size
 from pipeline.clips.state import Kinematics, State, heading_of, state_at
 from pipeline.errors import ClipError
 from pipeline.paths import builtin_clips_dir
+from pipeline.shipped import clip_key, lookup
 
 __all__ = ["Clip", "Kinematics", "State", "builtin_clip_names", "heading_of", "load_clip",
            "state_at"]
@@ -28,7 +29,11 @@ def builtin_clip_names() -> list[str]:
 
 def load_clip(ref: str, *, rig: str = "humanoid30", base_dir: str | Path | None = None,
               bone_map: dict[str, str] | None = None) -> Clip:
-    """Load (cached per process and file modification time) the clip ``ref`` names."""
+    """Load (cached per process and file modification time) the clip ``ref`` names; a clip
+    the driver shipped with the run (``pipeline.shipped``) is taken from there."""
+    shipped = lookup(*clip_key(ref, rig, bone_map))
+    if shipped is not None and base_dir is None:
+        return shipped
     path_part, _, anim = str(ref).partition("#")
     suffix = Path(path_part).suffix.lower()
     if not suffix:

@@ -20,6 +20,7 @@ from pipeline.errors import ConfigError
 from pipeline.limits import MAX_MESH_BYTES, MAX_MESH_FACES, over
 from pipeline.motion.spec import Environment, MeshProp
 from pipeline.rig import Rig, load_rig
+from pipeline.shipped import lookup
 
 # 1/240 s: four physics steps per 60 Hz goal frame. The position servos' damping is integrated
 # implicitly (implicitfast), so the stiff leg gains stay stable at this step; the contacts'
@@ -69,11 +70,13 @@ def _yaw_quat(yaw_deg: float) -> np.ndarray:
     return np.array([np.cos(h), 0.0, 0.0, np.sin(h)])
 
 
-def _add_mesh(spec: mujoco.MjSpec, world, index: int, prop: MeshProp) -> None:
+def read_mesh(path_text: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices (V, 3) and faces (F, 3) of the mesh file, as trimesh reads them (before a
+    prop's scale). Raises ConfigError naming the file for a missing, too large, unknown or
+    unreadable file."""
     import trimesh
 
-    path = Path(prop.path)
-    field = f"environment.meshes[{index}].path"
+    path = Path(path_text)
     if not path.is_file():
         raise ConfigError("mesh file not found", field=field, source=str(path))
     if path.stat().st_size > MAX_MESH_BYTES:
@@ -86,12 +89,21 @@ def _add_mesh(spec: mujoco.MjSpec, world, index: int, prop: MeshProp) -> None:
                           source=str(path))
     try:
         mesh = trimesh.load(str(path), force="mesh", process=False)  # keep NaNs to refuse
-        verts = np.asarray(mesh.vertices, dtype=float) * prop.scale
-        faces = np.asarray(mesh.faces)
+        return np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces)
     except Exception as exc:  # trimesh raises many types for unreadable files
         message = " ".join(str(exc).split())[:200] or type(exc).__name__
         raise ConfigError(f"cannot read mesh: {message}", field=field,
                           source=str(path)) from None
+
+
+def _add_mesh(spec: mujoco.MjSpec, world, index: int, prop: MeshProp) -> None:
+    import trimesh
+
+    path = Path(prop.path)
+    field = f"environment.meshes[{index}].path"
+    # a mesh the driver shipped with the run (pipeline.shipped), else the file
+    verts, faces = lookup("mesh", prop.path) or read_mesh(prop.path, field)
+    verts = verts * prop.scale
     if len(faces) > MAX_MESH_FACES:
         raise ConfigError(over(len(faces), MAX_MESH_FACES, "triangles for a mesh"), field=field,
                           source=str(path))

@@ -22,6 +22,7 @@ from pipeline.runner.plan import WorkItem, plan
 from pipeline.runner.progress import ProgressFn, ProgressTracker
 from pipeline.runner.records import curve_columns, failed_outcome, run_row
 from pipeline.runner.scheduler import LazyScheduler
+from pipeline.runner.shipping import collect
 from pipeline.runner.tasks import ProgressBoard, run_task
 from pipeline.runner.worker import DEFAULT_FACTORY, RunOutcome
 from pipeline.store import RunStore
@@ -59,8 +60,8 @@ class _Submitter:
     """Submits the scheduler's picks as Ray tasks; ``pending`` maps out refs to submissions.
     A submission is kept until its successor has been submitted (which needs its state ref)."""
 
-    def __init__(self, items: list[WorkItem], cpus: int, factory: str, board):
-        self.items, self.factory, self.board = items, factory, board
+    def __init__(self, items: list[WorkItem], cpus: int, factory: str, board, shipment=None):
+        self.items, self.factory, self.board, self.shipment = items, factory, board, shipment
         self.scheduler = LazyScheduler(items, cpus)
         self.pending: dict = {}  # out_ref -> _Submitted, still running
         self._held: dict[int, _Submitted] = {}  # returned, successor not yet submitted
@@ -69,7 +70,8 @@ class _Submitter:
         for i in self.scheduler.take():
             item = self.items[i]
             prev = self._held.pop(item.after).state_ref if item.after is not None else item.state
-            out_ref, state_ref = run_task.remote(item.job, prev, self.factory, self.board)
+            out_ref, state_ref = run_task.remote(item.job, prev, self.factory, self.board,
+                                                 self.shipment)
             self.pending[out_ref] = _Submitted(i, item, out_ref, state_ref)
 
     def returned(self, ref) -> _Submitted:
@@ -160,7 +162,9 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                                              if r.run_id not in todo))
     # the board exists only when somebody watches: a run without a progress_fn pays nothing
     reader = _BoardReader() if progress_fn is not None and items else None
-    sub = _Submitter(items, cluster_cpus, factory, reader and reader.board)
+    # the files the runs read (rig, clips, meshes), loaded here once and fetched once per node
+    shipment = ray.put(collect(it.job for it in items)) if items else None
+    sub = _Submitter(items, cluster_cpus, factory, reader and reader.board, shipment)
 
     def report(last: str = "") -> None:
         if progress_fn is not None:

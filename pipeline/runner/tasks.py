@@ -5,11 +5,16 @@ from __future__ import annotations
 
 import ray
 
+from pipeline import shipped
 from pipeline.runner.worker import DEFAULT_FACTORY, execute_run
 
 
-def execute_run_task(job, prev_state, factory: str = DEFAULT_FACTORY, board=None):
-    """``execute_run`` telling ``board`` (a ``ProgressBoard`` handle, or None) how far it is."""
+def execute_run_task(job, prev_state, factory: str = DEFAULT_FACTORY, board=None,
+                     shipment=None):
+    """``execute_run`` telling ``board`` (a ``ProgressBoard`` handle, or None) how far it is,
+    with the files' contents the driver shipped (``pipeline.shipped.Shipment``, or None)
+    installed first, so the node reads none of the manifest's files."""
+    shipped.install(shipment)
     tell = None if board is None else (lambda done: board.tell.remote(job.run_id, done))
     return execute_run(job, prev_state, factory, progress_fn=tell)
 
