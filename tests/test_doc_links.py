@@ -29,3 +29,12 @@ def test_every_design_link_names_a_heading():
              for a in LINK.findall(f.read_text(encoding="utf-8"))]
     assert len(links) >= 10  # the docs do link into the design page
     assert [(str(f), a) for f, a in links if a not in known] == []
+
+
+def test_every_docs_page_named_exists():
+    """``docs/<page>.md`` named anywhere a reader looks (README, docs, package, report,
+    manifests) is a page of the repository."""
+    files = linking_files() + sorted((REPO / "manifests").rglob("*.toml"))
+    named = {m for f in files for m in re.findall(r"docs/[\w-]+\.md", f.read_text(encoding="utf-8"))}
+    assert len(named) >= 5
+    assert sorted(n for n in named if not (REPO / n).is_file()) == []
