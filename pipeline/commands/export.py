@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pipeline.defaults import END
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run_dir", help="a run directory written by `run`")
@@ -25,8 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bvh-scale", type=float, default=100.0, metavar="UNITS",
                         help="BVH units per metre (default 100: centimetres; 1: metres)")
     parser.add_argument("--end", choices=("planted", "inertialize", "linear"), default=None,
-                        help="how the clip reaches the goal pose (default: the manifest's "
-                             "[export] end, planted unless it says otherwise)")
+                        help=f"how the clip reaches the goal pose (default: the manifest's "
+                             f"[export] end, {END} unless it says otherwise)")
     parser.add_argument("--validate", action="store_true",
                         help="run the Khronos glTF-Validator on the GLB files written")
     parser.add_argument("--variants", action="store_true",

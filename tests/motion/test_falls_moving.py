@@ -103,6 +103,9 @@ def test_a_still_transition_gets_what_a_bare_core_spec_has():
     r = policy.resolve(_classify(bare.source, bare.target))
     assert (r.sigmas, r.balance, r.guess) == (bare.sigmas, bare.balance, bare.guess)
     assert r.sigmas == Sigmas() and bare.min_duration == policy.MIN_DURATION
+    from pipeline.clipend.options import DEFAULT_END, END_TREATMENTS
+
+    assert DEFAULT_END == policy.END and policy.END in END_TREATMENTS  # a bare clip's end
 
 
 def test_the_moving_sigma_j_keeps_a_simulated_footstep_in_the_fitness():
