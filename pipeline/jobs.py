@@ -28,6 +28,7 @@ from pipeline.manifest.resolved import canonical_json, identity, settings_dict
 from pipeline.manifest.specs import step_specs
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
+from pipeline.motion.tail import TrackedTail
 from pipeline.motion.spec import (
     Box, ClipState, Environment, MeshProp, Sigmas, TransitionSpec,
 )
@@ -153,7 +154,7 @@ def spec_dict(spec: TransitionSpec) -> dict:
     for name in Sigmas.OPTIONAL:  # an optional goal that is off is not part of the identity
         if d["sigmas"].get(name) == math.inf:
             del d["sigmas"][name]
-    for name in ("balance", "guess"):  # nor is an optional layer that is off (issue 13)
+    for name in ("balance", "guess", "tail"):  # nor is an optional layer that is off
         if d.get(name) is None:
             d.pop(name, None)
     for name in BalanceGains.OPTIONAL:  # nor a balance option that is off (0)
@@ -185,7 +186,8 @@ def spec_from_json(text: str) -> TransitionSpec:
         # a spec recorded before min_duration existed was cut over every frame
         min_duration=d.get("min_duration", 0.0),
         balance=BalanceGains(**d["balance"]) if d.get("balance") else None,
-        guess=CrossfadeGuess(**d["guess"]) if d.get("guess") else None)
+        guess=CrossfadeGuess(**d["guess"]) if d.get("guess") else None,
+        tail=TrackedTail(**d["tail"]) if d.get("tail") else None)
 
 
 def _clip_state(d: dict) -> ClipState:

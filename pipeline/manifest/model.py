@@ -13,6 +13,7 @@ from pipeline import defaults as policy
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
 from pipeline.motion.spec import Environment, Sigmas
+from pipeline.motion.tail import TrackedTail
 from pipeline.samplers.registry import SAMPLER_NAMES
 
 SINGLE = "single"  # the pseudo-schedule of a transition no schedule covers (reserved name)
@@ -42,7 +43,8 @@ class RunSettings:
     guess's parameters (None = the thesis's guess); either may be ``AUTO``: resolved per
     transition by the defaults policy (``pipeline.defaults``), as are the sigmas named in
     ``auto_sigmas`` (``AUTO_SIGMAS`` the manifest did not set, or set to "auto"; ``sigmas``
-    then holds placeholders). Unset values are the policy's.
+    then holds placeholders). Unset values are the policy's. tail: the tracked tail
+    (``pipeline.motion.tail``; None = off).
     """
 
     samples: int = 4000
@@ -56,6 +58,7 @@ class RunSettings:
     min_duration: float = policy.MIN_DURATION
     balance: BalanceGains | None | str = AUTO
     guess: CrossfadeGuess | None | str = AUTO
+    tail: TrackedTail | None = None
     auto_sigmas: frozenset[str] = AUTO_SIGMAS
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 

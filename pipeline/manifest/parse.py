@@ -29,6 +29,7 @@ from pipeline.manifest import motion_defaults
 from pipeline.manifest.reader import NAME_RE, Table, check_number, describe
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import GUESSES, CrossfadeGuess
+from pipeline.motion.tail import TrackedTail
 from pipeline.motion.params import MAX_DURATION
 from pipeline.motion.spec import Box, Environment, MeshProp, Sigmas
 
@@ -36,7 +37,7 @@ TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "state
             "transitions", "environment", "schedules", "sampler", "pipeline", "export")
 SETTINGS_KEYS = ("samples", "random_samples", "batch_size", "control_points", "sigma",
                  "velocity_window", "head_penalty", "chest_penalty", "min_duration", "balance",
-                 "guess")
+                 "guess", "tail")
 DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats", "warm_start")
 GOAL_KEYS = ("root_offset", "footsteps", "heading")
 PAIR_KEYS = ("from", "to", "name", "allow_same", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
@@ -143,6 +144,7 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
         min_duration=t.number("min_duration", base.min_duration),
         balance=_parse_balance(t, base.balance),
         guess=_parse_guess(t, base.guess),
+        tail=_parse_tail(t, base.tail),
         auto_sigmas=frozenset(n for n, on in auto.items() if on),
     )
     _check_min_duration(t, s)
@@ -193,6 +195,24 @@ def _parse_guess(t: Table, base):
     defaults = CrossfadeGuess()
     return _wrap(gt, lambda: CrossfadeGuess(**{n: gt.number(n, getattr(defaults, n))
                                                for n in names}))
+
+
+def _parse_tail(t: Table, base):
+    """``tail = false | true | { duration = ..., lead = ..., ramp = ... }`` (true: the
+    default tracked tail, ``pipeline.motion.tail``)."""
+    if not t.has("tail"):
+        return base
+    value = t.raw("tail")
+    if isinstance(value, bool):
+        return TrackedTail() if value else None
+    if not isinstance(value, dict):
+        raise t.error(f"expected true, false or a table of tail parameters, got "
+                      f"{describe(value)}", "tail")
+    tt = t.table("tail")
+    tt.finish(TrackedTail.NAMES)
+    defaults = TrackedTail()
+    return _wrap(tt, lambda: TrackedTail(**{n: tt.number(n, getattr(defaults, n))
+                                            for n in TrackedTail.NAMES}))
 
 
 def _check_min_duration(t: Table, s: RunSettings) -> None:

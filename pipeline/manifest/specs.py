@@ -28,6 +28,7 @@ def base_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
         min_duration=s.min_duration,
         balance=s.balance,
         guess=s.guess,
+        tail=s.tail,
     )
 
 

@@ -22,6 +22,7 @@ from pipeline.motion.result import STATUS_INVALID, STATUS_SHORT, EvalResult
 from pipeline.motion.scene import build_model
 from pipeline.motion.sim import BatchSimulator, Rollout, Schedule
 from pipeline.motion.spec import Sigmas, TransitionSpec
+from pipeline.motion.tail import clip_targets, extend
 from pipeline.rig import load_rig
 
 JERK_LOOKAROUND = 0.1  # s: the clip frames placed before and after the simulated ones (8.3)
@@ -67,6 +68,8 @@ class _Core:
         else:
             self.initial_guess = self.space.encode(crossfade_controls(
                 self.space, src_clip, spec.source.at, tgt_clip, spec.target.at, spec.guess))
+        self.tail_targets = None if spec.tail is None else clip_targets(
+            tgt_clip, spec.target.at, spec.tail, self.model.opt.timestep, self.rig.joint_range)
         self.sim = BatchSimulator(self.model, self.rig, capacity=capacity, nthread=nthread,
                                   balance=spec.balance)
         if self.sim.balance is not None:  # brake to the goal's velocity (balance.py)
@@ -218,7 +221,10 @@ class TransitionProblem:
         n_steps = max(1, int(round(t_knots[-1] / dt)))
         curve = control_curve(t_knots, values, np.arange(n_steps) * dt)
         J = core.space.J
-        return Schedule(targets=curve[:, :J], limits=curve[:, J + core.rig.joint_group])
+        targets, limits = curve[:, :J], curve[:, J + core.rig.joint_group]
+        if core.tail_targets is not None:  # on into the target clip (pipeline.motion.tail)
+            targets, limits = extend(targets, limits, core.tail_targets, dt, self.spec.tail.ramp)
+        return Schedule(targets=targets, limits=limits)
 
     def score(self, r: Rollout) -> EvalResult:
         """Goals and total fitness of one rollout (DESIGN §7), cut at or after min_duration."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from pipeline.errors import ConfigError
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
+from pipeline.motion.tail import TrackedTail
 
 FOOTSTEP_M = 0.4  # one footstep, DESIGN §4
 # s: a bare spec's shortest transition, the defaults policy's (pipeline.defaults.MIN_DURATION,
@@ -137,6 +138,9 @@ class TransitionSpec:
     (the thesis's open-loop servo targets).
     guess: the crossfade initial guess's parameters (``pipeline.motion.guesses``), None = the
     thesis's initial guess (8.4).
+    tail: the tracked tail (``pipeline.motion.tail``): the simulation goes on into the target
+    clip after the last control point and the cut is searched there too; None = off (the
+    thesis's: the simulation ends at the last control point).
     """
 
     source: ClipState
@@ -153,6 +157,7 @@ class TransitionSpec:
     min_duration: float = DEFAULT_MIN_DURATION
     balance: BalanceGains | None = None
     guess: CrossfadeGuess | None = None
+    tail: TrackedTail | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.control_points, bool) or int(self.control_points) != self.control_points \
@@ -180,6 +185,8 @@ class TransitionSpec:
         if self.guess is not None and not isinstance(self.guess, CrossfadeGuess):
             raise ConfigError(f"expected CrossfadeGuess or None, got {self.guess!r}",
                               field="guess")
+        if self.tail is not None and not isinstance(self.tail, TrackedTail):
+            raise ConfigError(f"expected TrackedTail or None, got {self.tail!r}", field="tail")
 
     def with_sigmas(self, sigmas: Sigmas) -> "TransitionSpec":
         return replace(self, sigmas=sigmas)
