@@ -34,9 +34,10 @@ goal matters as much as the pose: at 0.05 m stand -> walk cut early with a veloc
 simulated feet from sliding to a stop (walk -> crouch: 0.25 of the crossfade's sliding instead
 of 0.74); it was measured only out of motion.
 
-The classifier (``classify``) is one replaceable function: it measures each end's mean
-horizontal bone speed (``pipeline.motion.moving.state_speed``) against ``MOVING_SPEED`` and
-returns a ``Motion``, which says the case and why. Nothing in the core imports this module.
+The classifier (``classify``) is one replaceable function: it measures each end's motion
+speed (``pipeline.motion.moving.state_speed``: over a 0.2 s window of the clip around the
+state's time, the median of the root's or the feet's horizontal speed, whichever is larger)
+against ``MOVING_SPEED`` and returns a ``Motion``, which says the case and why. Nothing in the core imports this module.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ SCHEDULE_SAMPLER = "sequential"
 MIN_DURATION = 0.3  # s
 END = "planted"
 
-MOVING_SPEED = 0.25  # m/s, mean horizontal bone speed above which a state moves
+MOVING_SPEED = 0.25  # m/s, the motion speed (moving.state_speed) above which a state moves
 
 STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
 CASES = (STILL, OUT_OF_MOTION, INTO_MOTION)
@@ -90,7 +91,7 @@ BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these i
 @dataclass(frozen=True)
 class Motion:
     """Why a transition is in its case: ``case`` (one of ``CASES``), each end's measured speed
-    (m/s, mean horizontal bone speed) and the ``threshold`` (m/s) it was compared with."""
+    (m/s, ``pipeline.motion.moving.state_speed``) and the ``threshold`` (m/s) it was compared with."""
 
     case: str
     source_speed: float
@@ -120,23 +121,23 @@ def case_of(source_moves: bool, target_moves: bool) -> str:
     return OUT_OF_MOTION if source_moves else STILL
 
 
-def classify(rig: str, source, target, velocity_window: float) -> Motion:
+def classify(rig: str, source, target) -> Motion:
     """The classifier: is a transition still, out of motion or into motion, and why.
 
     source, target: states with ``clip``, ``at`` (s) and ``bone_map`` (a ``ClipState`` or a
-    manifest ``StateDef``); velocity_window: s. A clip that cannot be loaded raises a
+    manifest ``StateDef``). A clip that cannot be loaded raises a
     ConfigError whose ``field`` is "source" or "target".
     """
-    speeds = [_speed(rig, s, velocity_window, end)
+    speeds = [_speed(rig, s, end)
               for s, end in ((source, "source"), (target, "target"))]
     return Motion(case_of(speeds[0] > MOVING_SPEED, speeds[1] > MOVING_SPEED), *speeds)
 
 
-def _speed(rig: str, state, velocity_window: float, end: str) -> float:
+def _speed(rig: str, state, end: str) -> float:
     from pipeline.motion.moving import state_speed
 
     try:
-        return state_speed(rig, state.clip, state.at, tuple(state.bone_map), velocity_window)
+        return state_speed(rig, state.clip, state.at, tuple(state.bone_map))
     except PipelineError as exc:
         raise ConfigError(str(exc), field=end) from None
 

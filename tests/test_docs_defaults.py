@@ -39,7 +39,7 @@ def _same_r() -> float | None:
 
 STATEMENTS = {
     "docs/manifest.md": [
-        (r"mean horizontal bone speed exceeds ([\d.]+) m/s", (policy.MOVING_SPEED,)),
+        (r"\*moves\* faster than ([\d.]+) m/s when", (policy.MOVING_SPEED,)),
         (r"`min_duration` \(s, default ([\d.]+)\)", (policy.MIN_DURATION,)),
         (r"`min_duration` is ([\d.]+) s", (policy.MIN_DURATION,)),
         (rf"min_duration = {NUM} # s, the shortest transition", (policy.MIN_DURATION,)),
@@ -56,7 +56,7 @@ STATEMENTS = {
     ],
     "docs/moving.md": [
         (r"`min_duration` \(s, default ([\d.]+)\)", (policy.MIN_DURATION,)),
-        (r"mean horizontal bone speed exceeds ([\d.]+) m/s", (policy.MOVING_SPEED,)),
+        (r"state moves faster than ([\d.]+) m/s:", (policy.MOVING_SPEED,)),
         (rf"A moving transition gets the layer on, the crossfade guess \({NUM}, {NUM}, {NUM}, "
          rf"{NUM}\), sigma_J = {NUM} m/s\^3, sigma_P = {NUM} m and the foot-slip goal at "
          rf"sigma_S = {NUM} m/s \(sigma_P {NUM} and (no foot-slip goal) when the target state "
@@ -82,7 +82,7 @@ STATEMENTS = {
         (r"So \*\*`([\w-]+)` is the default sampler\*\*", (policy.SAMPLER,)),
         (r"The default end, \*\*`(\w+)`\*\*", (policy.END,)),
         (r"the default sampler `([\w-]+)`, the `(\w+)` end", (policy.SAMPLER, policy.END)),
-        (r"\(mean bone speed above ([\d.]+) m/s\)", (policy.MOVING_SPEED,)),
+        (r"\(root or feet faster than ([\d.]+) m/s around its time\)", (policy.MOVING_SPEED,)),
         (rf"calibrated on stand -> crouch \(sigma_J = {NUM}\)", (STILL.sigmas.J,)),
         (rf"sigma_J = {NUM} and, into a still target, a tighter pose goal, sigma_P = {NUM} m, "
          rf"and the foot-slip goal at sigma_S = {NUM} m/s",

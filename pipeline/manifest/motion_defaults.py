@@ -22,7 +22,7 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
     """``tr`` with its "auto" settings replaced by the policy's, and its ``resolution``."""
     s = tr.settings
     try:
-        motion = policy.classify(rig, states[tr.source], states[tr.target], s.velocity_window)
+        motion = policy.classify(rig, states[tr.source], states[tr.target])
     except ConfigError as exc:
         name = tr.source if exc.field == "source" else tr.target
         raise ManifestError(f"cannot load clip: {exc.message}", field=f"states.{name}.clip",

@@ -10,8 +10,6 @@ from pipeline import defaults as policy
 from pipeline.errors import ConfigError
 from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
 from pipeline.motion.falls import allowed_contacts, check_fall, hips_threshold
-from pipeline.motion.moving import state_speed
-from pipeline.paths import project_root
 
 
 def test_hips_threshold_is_60_percent_of_standing_unless_the_target_is_lower():
@@ -42,23 +40,8 @@ def test_check_fall_reports_the_first_bad_frame_and_why():
     assert not check_fall(hips[:3], touch[:1].repeat(3, 0), allowed, 0.59, names).fell
 
 
-@pytest.mark.parametrize("clip, at, bone_map, moves", [
-    ("stand", 1.0, "", False), ("crouch", 0.0, "", False), ("walk", 0.8, "", True),
-    ("examples/clips/RobotExpressive.glb#Walking", 0.5, "robot-expressive", True),
-    ("examples/clips/RobotExpressive.glb#Idle", 0.0, "robot-expressive", False),
-    ("examples/clips/cmu_walk.bvh", 1.0, "", True),
-])
-def test_which_states_move(clip, at, bone_map, moves):
-    from pipeline.clips.bonemaps import EXAMPLE_MAPS
-
-    if clip.startswith("examples/"):
-        clip = str(project_root() / clip)
-    bm = tuple(sorted(EXAMPLE_MAPS[bone_map].items())) if bone_map else ()
-    assert (state_speed("humanoid30", clip, at, bm, 0.2) > policy.MOVING_SPEED) == moves
-
-
 def _classify(source, target):
-    return policy.classify("humanoid30", source, target, 0.2)
+    return policy.classify("humanoid30", source, target)
 
 
 def test_a_transition_moves_when_either_end_does_and_says_why():

@@ -1,13 +1,13 @@
-"""pipeline.motion.motion_class: a state moves by the root's and the feet's motion over a window."""
+"""pipeline.motion.moving: a state's motion speed, from the root's and the feet's motion over a
+window of its clip, and which states the defaults policy calls moving by it."""
 
 import numpy as np
 import pytest
 
 from pipeline.clips import Kinematics, load_clip
 from pipeline.clips.bonemaps import EXAMPLE_MAPS
-from pipeline.motion.motion_class import (
-    MOVING_SPEED, frame_speeds, motion_speed, moves, window_times,
-)
+from pipeline import defaults as policy
+from pipeline.motion.moving import frame_speeds, motion_speed, state_speed, window_times
 from pipeline.motion.scene import build_model
 from pipeline.paths import project_root
 from pipeline.rig import load_rig
@@ -57,5 +57,15 @@ def test_which_states_move(kin, clip, at, moving):
         bone_map = EXAMPLE_MAPS["robot-expressive"] if "Robot" in clip else None
         clip = str(project_root() / clip)
     speed = motion_speed(load_clip(clip, rig="humanoid30", bone_map=bone_map), at, k, feet)
-    assert moves(speed) == moving
-    assert abs(speed - MOVING_SPEED) > 0.15  # decided with a margin, not by a hair
+    assert (speed > policy.MOVING_SPEED) == moving
+    assert abs(speed - policy.MOVING_SPEED) > 0.15  # decided with a margin, not by a hair
+    if at == 0.4:  # the policy's classifier measures the same
+        motion = policy.classify("humanoid30", _state(clip, at), _state("stand", 1.0))
+        assert motion.case == policy.STILL and motion.source_speed == pytest.approx(speed)
+
+
+def _state(clip, at):
+    from pipeline.motion import ClipState
+
+    bm = tuple(sorted(EXAMPLE_MAPS["robot-expressive"].items())) if "Robot" in clip else ()
+    return ClipState(clip, at, bm)
