@@ -1,9 +1,9 @@
 """End to end on the real test data: `run` (embedded Ray, tiny budget) for transitions between
 states taken from RobotExpressive (Idle -> Sitting, via a user bone map in the manifest) and
 the CMU walk (-> the built-in crouch); `run` exports at the end; the GLBs validate and the
-BVHs read back. Both transitions move (Sitting at 0.4 s and the walk), so they run with the
-moving defaults (pipeline.defaults); a transition that ends ``no_transition`` exports only
-its marker."""
+BVHs read back. The walk moves, so CMU -> crouch runs with the moving defaults
+(pipeline.defaults); Idle -> Sitting at 0.4 s (settled on its seat) is still; a transition
+that ends ``no_transition`` exports only its marker."""
 
 from __future__ import annotations
 
