@@ -180,7 +180,7 @@ def resolve_spec(spec: TransitionSpec, *, sigmas: Mapping[str, float | str] | No
     """``spec`` with its sigmas, balance layer and guess resolved (``classify`` then
     ``resolve``; the arguments as ``resolve``'s, a sigma not given is "auto"): what
     ``evaluate`` and a bench that builds its own spec run. Returns the spec and the why."""
-    r = resolve(classify(spec.rig, spec.source, spec.target, spec.velocity_window),
+    r = resolve(classify(spec.rig, spec.source, spec.target),
                 sigmas=sigmas, balance=balance, guess=guess)
     return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess), r
 
