@@ -1,4 +1,5 @@
-"""Motion-quality metrics of a clip, the same for the physics clip and the crossfade (issue 6).
+"""Motion-quality metrics of a clip, the same for the physics clip and the crossfade
+(``docs/report.md``, "Motion metrics").
 
 Pure functions on arrays (no MuJoCo, no files); ``reports.kinematics`` turns a clip into the
 arrays. Conventions: world frame, Z up, metres, seconds; ``fps`` is the clip's frame rate (Hz).

@@ -1,15 +1,18 @@
-"""No body below the ground in the exported clip: the one pass that pushes frames above it.
+"""No body below the ground in the exported clip: one measure of "below" and one pass that
+pushes frames above it.
 
 MuJoCo's contacts are soft: a catching step out of a walk lands 7-13 mm into the floor for a
 frame or a few, and the exported clip would show it (the shipping targets allow at most 5 mm,
-``docs/export.md``). ``push_above`` is the pass every raise of the end goes through: each
-frame it applies to is raised by the depth of its lowest point below its floor (the ground,
-z = 0, or the simulated frame's own lowest point if that was already below, ``floors``); the
-raises are smoothed without being made smaller (``curves.envelope``) and weighted per frame.
-Only heights change: ground-plane motion, and so foot sliding, stays as it was.
+``docs/export.md``). A frame's floor is the ground, z = 0, or the simulated frame's own lowest
+point if that was already below (``floors``); ``below`` says how far a pose is under it.
+``push_above`` is the pass that raises frames: each frame it applies to is raised by its depth
+below its floor, the raises smoothed without being made smaller (``curves.envelope``) and
+weighted per frame. Only heights change: ground-plane motion, and so foot sliding, stays as it
+was.
 
-Two uses: the guard's last pass inside the end window (``raise_window``), and, for the
-``planted`` end, the whole clip (``lift_above_ground``): every frame but the first (the
+Used by the end window's guard (``inertialize.plant_feet``: ``below`` frame by frame while it
+solves the legs, then ``raise_window`` for what the fade-in left below) and, for the
+``planted`` end, over the whole clip (``lift_above_ground``): every frame but the first (the
 source's pose, the seam into the clip) and the last (the goal's pose, which the clip must end
 on exactly), the raises faded to zero towards both ends so the lift adds no kink of its own.
 Positions in m.
@@ -36,6 +39,11 @@ def floors(solver: LegSolver, sim: np.ndarray) -> np.ndarray:
     return np.array([min(0.0, solver.lowest_point(q)) for q in sim])
 
 
+def below(solver: LegSolver, q: np.ndarray, floor: float = 0.0) -> float:
+    """How far (m) the lowest point of pose ``q`` (7 + J,) is below ``floor`` (negative: above)."""
+    return floor - solver.lowest_point(q)
+
+
 def push_above(solver: LegSolver, frames: np.ndarray, weight: np.ndarray, *, smoothing: int,
                floor: np.ndarray | None = None) -> np.ndarray:
     """``frames`` (F, 7 + J) with the root raised where a body is below its floor (F,; None:
@@ -44,7 +52,7 @@ def push_above(solver: LegSolver, frames: np.ndarray, weight: np.ndarray, *, smo
     dz = np.zeros(len(frames))
     for k in np.flatnonzero(np.asarray(weight) > 0):
         base = 0.0 if floor is None else floor[k]
-        dz[k] = max(0.0, base - solver.lowest_point(frames[k]))
+        dz[k] = max(0.0, below(solver, frames[k], base))
     if not np.any(dz > 1e-6):
         return frames
     out = np.array(frames, dtype=float, copy=True)

@@ -33,7 +33,7 @@ import numpy as np
 from pipeline.clipend.curves import envelope, hermite5
 from pipeline.clipend.feet import FootPath, schedule_steps, shortfall, solve_legs
 from pipeline.clipend.frames import sim_frames
-from pipeline.clipend.ground import GUARD_SMOOTHING, floors, raise_window
+from pipeline.clipend.ground import GUARD_SMOOTHING, below, floors, raise_window
 from pipeline.clipend.leg_ik import LegSolver, solver_for
 from pipeline.clipend.window import bone_offset, pose_difference, window_length
 
@@ -99,7 +99,7 @@ def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.nd
     for k in frames:
         for _ in range(GROUND_PASSES + 1):
             out[k] = solve_legs(solver, paths, out[k], goals[int(k)])
-            dip = floor[k] - solver.lowest_point(out[k])
+            dip = below(solver, out[k], floor[k])
             short = shortfall(solver, paths, out[k], goals[int(k)])
             if dip > 1e-6:  # never below the ground: raise the body
                 step = dip

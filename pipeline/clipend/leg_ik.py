@@ -1,4 +1,4 @@
-"""Two-bone leg IK on the rig's own segments (issue 12): keep a planted foot where it is.
+"""Two-bone leg IK on the rig's own segments: keep a planted foot where it is.
 
 A leg is the chain thigh (three hip hinges) -> shin (knee hinge) -> foot (ankle hinge) of each
 ``rig.feet`` bone, with the segment lengths of the rig's MJCF (hip -> knee ``l1``, knee ->

@@ -1,4 +1,4 @@
-"""Is a run's best trajectory a transition at all? (issue 13, DESIGN §14)
+"""Is a run's best trajectory a transition at all? (``docs/store.md``, the run status)
 
 A run ends with status ``no_transition`` (in ``runs.parquet``, with the reason) when its best
 sample is nothing better than the start, precisely when one of these holds:
@@ -14,7 +14,7 @@ sample is nothing better than the start, precisely when one of these holds:
    worth shipping. The comparison allows a relative 1e-9 (the same number computed on arrays
    of another length may differ in its last bits).
 
-Otherwise the status stays ``ok``. The verdict never changes what the sampler did or saw: the
+Otherwise the status stays ``ok``. The status never changes what the sampler did or saw: the
 run's curves, best vector and sampler state are kept either way.
 """
 

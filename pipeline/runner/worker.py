@@ -148,7 +148,7 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
                           batch_size=job.settings.batch_size, evaluate_batch=timer,
                           progress_fn=tell)
         _fill(out, result)
-        out.status, out.reason = _verdict(problem, job, out.best)
+        out.status, out.reason = _run_status(problem, job, out.best)
         out.eval_cpu_s = timer.cpu
         if job.sampler in CHAINED_SAMPLERS:
             state = sampler.state_arrays()
@@ -161,7 +161,7 @@ def execute_run(job: RunJob, prev_state: dict | None, factory: str = DEFAULT_FAC
     return out, state
 
 
-def _verdict(problem, job: RunJob, best: dict) -> tuple[str, str]:
+def _run_status(problem, job: RunJob, best: dict) -> tuple[str, str]:
     """``pipeline.motion.run_status.judge`` for transition problems; other problems (a factory's
     test landscapes) have no hard cut and stay "ok"."""
     from pipeline.motion.run_status import RUN_OK, judge

@@ -1,4 +1,4 @@
-"""The "planted" end (issue 12): the goal pose placed on the simulation's planted foot, and
+"""The "planted" end: the goal pose placed on the simulation's planted foot, and
 the root's ground velocity inertialized into the target."""
 
 from __future__ import annotations
