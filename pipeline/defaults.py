@@ -1,12 +1,12 @@
 """The defaults policy: what a transition gets when the manifest says nothing.
 
 Everything a transition runs with by default lives here, and ``resolve`` is the one function
-that turns "auto" into values: the manifest reader (``pipeline.manifest.motion_defaults``),
-``evaluate`` and the benches call it; help texts and the docs take their numbers from these
-constants (``tests/test_docs_defaults.py`` checks the docs against them).
+that turns "auto" into values: the manifest reader calls it for every transition
+(``pipeline.manifest.motion_defaults``), ``evaluate`` and any bench that builds its own spec
+through ``resolve_spec``. Help texts and the docs take their numbers from these constants
+(``tests/test_docs_defaults.py`` checks the docs against them).
 
-Who resolves: the manifest reader, for every transition (``resolve``); ``evaluate`` and any
-bench that builds its own spec (``resolve_spec``). The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
+The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
 winner of ``bench optimizer``), ``SCHEDULE_SAMPLER`` (what a schedule without ``samplers``
 runs: the thesis's chained sampler), ``MIN_DURATION`` (s, the shortest transition: the cut is
 searched from there on; the thesis manifests set 0) and ``END`` (how an exported clip reaches

@@ -71,6 +71,8 @@ def test_explain_says_what_each_transition_got_and_why(tmp_path, capsys):
     assert "P 0.1 m (set)" in out[1] and f"J {moving.J:g} m/s^3 (auto)" in out[1]
     assert f"S {moving.S:g} m/s (auto)" in out[1] and "V 0.4 m/s (default)" in out[1]
     assert "P 0.2 m (auto)" in still[1] and "S off (auto)" in into[1]
+    still_j = policy.DEFAULTS[policy.STILL].sigmas.J
+    assert f"J {still_j:g} m/s^3 (auto; schedule jerk: 200, 20)" in still[1]
     assert out[2:4] == ["balance      off (set)", "guess        crossfade (auto)"]
     assert still[2:4] == ["balance      off (auto)", "guess        thesis (auto)"]
     assert into[2] == "balance      on (auto)"

@@ -3,8 +3,8 @@
 Per transition: its case in the defaults policy (``pipeline.defaults``: still, out of motion or
 into motion) with the measured speed of each state that decided it, then every setting the
 policy has a default for, each marked ``auto`` (the policy chose it for this case),
-``default`` (not auto, and the policy's value) or ``set`` (the manifest's own value). Returns lines;
-the CLI prints them.
+``default`` (not auto, and the policy's value) or ``set`` (the manifest's own value).
+Returns lines; the CLI prints them.
 """
 
 from __future__ import annotations
@@ -27,34 +27,47 @@ def _transition_lines(manifest: Manifest, tr: TransitionDef, samplers: str) -> l
     auto = r.auto if r is not None else frozenset()
     case = policy.DEFAULTS[r.motion.case if r is not None else policy.STILL]
     why = r.motion.why(tr.source, tr.target) if r is not None else "not resolved"
-    sigmas = ", ".join(_sigma(n, getattr(s.sigmas, n), auto, getattr(case.sigmas, n))
-                       for n in s.sigmas.NAMES)
+    varied = {sc.vary: sc for sc in manifest.schedules if tr.name in sc.transitions}
+
+    def origin(setting: str, value, default) -> str:
+        note = _origin(setting, auto, value, default)
+        if setting in varied:
+            sc = varied[setting]
+            note += f"; schedule {sc.name}: " + ", ".join(f"{v:g}" for v in sc.values)
+        return note
+
+    values = {n: getattr(s.sigmas, n) for n in s.sigmas.NAMES}
+    sigmas = ", ".join(f"{_sigma(n, v)} ({origin('sigma.' + n, v, getattr(case.sigmas, n))})"
+                       for n, v in values.items())
     return [
         f"  {tr.name}: {why}",
         f"    sigma        {sigmas}",
         f"    balance      {policy.format_value('balance', s.balance)} "
-        f"({_origin('balance', auto, s.balance, case.balance)})",
+        f"({origin('balance', s.balance, case.balance)})",
         f"    guess        {policy.format_value('guess', s.guess)} "
-        f"({_origin('guess', auto, s.guess, case.guess)})",
+        f"({origin('guess', s.guess, case.guess)})",
         f"    min_duration {s.min_duration:g} s "
-        f"({_origin('', auto, s.min_duration, policy.MIN_DURATION)})",
+        f"({origin('min_duration', s.min_duration, policy.MIN_DURATION)})",
         f"    sampler      {samplers}",
         f"    end          {manifest.export_end} "
-        f"({_origin('', auto, manifest.export_end, policy.END)})",
+        f"({origin('end', manifest.export_end, policy.END)})",
     ]
 
 
-def _sigma(name: str, value: float, auto: frozenset[str], default: float) -> str:
-    """'P 0.05 m (auto)', 'S off (auto)'."""
+def _sigma(name: str, value: float) -> str:
+    """'P 0.05 m', 'S off'."""
     text = policy.format_value(f"sigma.{name}", value)
-    unit = f" {policy.SIGMA_UNITS[name]}" if text != "off" and policy.SIGMA_UNITS[name] else ""
-    return f"{name} {text}{unit} ({_origin('sigma.' + name, auto, value, default)})"
+    unit = policy.SIGMA_UNITS[name] if text != "off" else ""
+    return f"{name} {text}" + (f" {unit}" if unit else "")
 
 
 def _origin(setting: str, auto: frozenset[str], value, default) -> str:
-    """'auto' when the policy chose ``setting`` for this case, else 'default' or 'set'."""
+    """'auto' when the policy chose ``setting`` for this case; 'set' when the manifest gave a
+    setting that may be "auto" (or one that differs from the policy's value); else 'default'."""
     if setting in auto:
         return policy.AUTO
+    if setting in policy.AUTO_SETTINGS:
+        return "set"
     return "default" if value == default else "set"
 
 
