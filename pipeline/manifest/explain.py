@@ -15,8 +15,8 @@ from pipeline.manifest.model import Manifest, TransitionDef
 def explain_lines(manifest: Manifest, chains) -> list[str]:
     """One block of lines per transition of ``manifest``; ``chains``: its expansion
     (``pipeline.jobs.expand``), for the samplers each transition runs."""
-    lines = [f"defaults     per transition (auto: chosen by its motion, {policy.MOVING_SPEED:g} "
-             f"m/s mean bone speed; default: the policy's; set: the manifest's)"]
+    lines = [f"defaults     per transition (a state moves above {policy.MOVING_SPEED:g} m/s; "
+             f"auto: chosen for the case; default: the policy's; set: the manifest's)"]
     for tr in manifest.transitions:
         lines.extend(_transition_lines(manifest, tr, _samplers(chains, tr.name)))
     return lines
