@@ -1,4 +1,6 @@
-"""The default numbers the docs state agree with the defaults policy (``pipeline.defaults``).
+"""The default numbers the docs state agree with the defaults policy (``pipeline.defaults``):
+README, docs/manifest.md, docs/moving.md, docs/design.md, docs/export.md, docs/samplers.md and
+docs/tutorial.md.
 
 Each statement below is a pattern in one document (matched on its text with every run of
 whitespace, and the ``#`` of wrapped TOML comments, read as one space) whose groups must equal
@@ -71,6 +73,35 @@ STATEMENTS = {
          tuple(getattr(OUT.balance, n) for n in ("step_d", "step_v", "ankle_d", "ankle_v",
                                                  "torso", "limit"))),
         (rf"use delay {NUM}, blend {NUM}, lead {NUM}, torque {NUM}", _guess()),
+    ],
+    "docs/design.md": [
+        (r"`min_duration` \(default ([\d.]+) s", (policy.MIN_DURATION,)),
+        (rf"The defaults \(P = R = {NUM} m, V = {NUM} m/s, J = {NUM} m/s\^3, D = {NUM}\)",
+         (STILL.sigmas.P if STILL.sigmas.P == STILL.sigmas.R else None, STILL.sigmas.V,
+          STILL.sigmas.J, STILL.sigmas.D)),
+        (rf"crouch \(sigma_J = {NUM}\) scores", (STILL.sigmas.J,)),
+        (rf"exceeds {NUM} m/s, and a transition moves", (policy.MOVING_SPEED,)),
+        (rf"the source playing on for {NUM} s, then a {NUM} s blend into the target \(control "
+         rf"points {NUM} s ahead", _guess()[:3]),
+        (rf"sigma_J = {NUM} m/s\^3, and, out of motion into a still target, sigma_P = {NUM} m "
+         rf"and the foot-slip goal at sigma_S = {NUM} m/s. Into a moving target, sigma_P stays "
+         rf"{NUM} m", (OUT.sigmas.J, OUT.sigmas.P, OUT.sigmas.S, INTO.sigmas.P)),
+        (rf"no layer, the thesis's guess, sigma_J = {NUM}, sigma_P = {NUM}, no foot slip",
+         (STILL.sigmas.J, STILL.sigmas.P)),
+        (r"The \*\*default sampler\*\* of a transition that no schedule covers is `([\w-]+)`",
+         (policy.SAMPLER,)),
+        (r"- `(\w+)` \(default\):", (policy.END,)),
+    ],
+    "docs/export.md": [
+        (r'`\[export\] end` \(default `"(\w+)"`', (policy.END,)),
+        (r"- `(\w+)` \(default;", (policy.END,)),
+    ],
+    "docs/samplers.md": [
+        (r"- `([\w-]+)` \(step [\d.]+, IPOP restarts\)[^`]*`independent`[^`]*`independent`'s "
+         r"[^`]*It is the default sampler of unscheduled transitions", (policy.SAMPLER,)),
+    ],
+    "docs/tutorial.md": [
+        (r"4,000 samples per run, the `([\w-]+)` sampler", (policy.SAMPLER,)),
     ],
     "README.md": [
         (rf"sigmas: P={NUM} m, R={NUM} m, V={NUM} m/s, J={NUM} m/s\^3, D={NUM}\b",
