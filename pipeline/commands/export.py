@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", choices=("planted", "inertialize", "linear"), default=None,
                         help=f"how the clip reaches the goal pose (default: the manifest's "
                              f"[export] end, {END} unless it says otherwise)")
+    parser.add_argument("--skeleton", choices=("rig", "source"), default=None,
+                        help="write the clips on the rig or on the states' character file's "
+                             "own skeleton (default: the manifest's [export] skeleton)")
     parser.add_argument("--validate", action="store_true",
                         help="run the Khronos glTF-Validator on the GLB files written")
     parser.add_argument("--variants", action="store_true",
@@ -49,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
 
     with RunDirLock(args.run_dir):  # not while a driver writes the directory
         summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
-                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress)
+                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress,
+                             skeleton=args.skeleton)
         for name, reason in summary.skipped:
             print(f"skipped {name}: {reason}")
         for item in summary.exported:

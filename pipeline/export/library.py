@@ -157,18 +157,28 @@ def _entries(run_dir: Path, exported) -> list[tuple[dict, Path]]:
     return out
 
 
-def library_documents(run_dir: Path, exported, skipped, *, fps: float) -> tuple[bytes, dict]:
-    """The library GLB's bytes and the graph.json dict for an export of ``run_dir``."""
+def library_documents(run_dir: Path, exported, skipped, *, fps: float, skeleton: str = "rig"
+                      ) -> tuple[bytes, dict]:
+    """The library GLB's bytes and the graph.json dict for an export of ``run_dir``; with
+    ``skeleton="source"`` on the states' glTF character (``on_source.library_base``)."""
     from pipeline.export.glb import glb_container
 
     run_name, rig, refs = resolved_states(run_dir)
-    states, missing_states = _state_clips(refs, rig, fps)
-    clips = [c for _, c in states]
-    doc, blob = gltf_document(clips) if clips else _rig_only(rig)
+    if skeleton == "source":
+        from pipeline.export.on_source import library_base
+
+        doc, blob, durations, missing_states = library_base(refs, rig, fps)
+        states = [(st, _Duration(f"state:{st.name}", d)) for st, d in durations]
+    else:
+        states, missing_states = _state_clips(refs, rig, fps)
+        clips = [c for _, c in states]
+        doc, blob = gltf_document(clips) if clips else _rig_only(rig)
     pack = _Packer()
     pack.blob, pack.views, pack.accessors = bytearray(blob), doc["bufferViews"], doc["accessors"]
     graph = {"schema": SCHEMA, "package_version": pipeline.__version__, "run": run_name,
              "rig": rig, "library": LIBRARY, "fps": fps,
+             **({"skeleton": {"kind": "source", "file": _clip_label(refs[0].clip).split("#")[0]}}
+                if skeleton == "source" else {}),
              "states": {st.name: {"animation": c.name, "clip": _clip_label(st.clip),
                                   "time": st.at, "duration": c.duration} for st, c in states},
              "transitions": [], "missing": [{"name": n, "reason": r} for n, r in skipped],
@@ -191,6 +201,14 @@ def library_documents(run_dir: Path, exported, skipped, *, fps: float) -> tuple[
     return glb_container(doc, bytes(pack.blob)), graph
 
 
+@dataclass(frozen=True)
+class _Duration:
+    """A state animation's name and duration (s), as graph.json lists it."""
+
+    name: str
+    duration: float
+
+
 def _rig_only(rig: str) -> tuple[dict, bytes]:
     """The rig without animations (a graph whose state clips all failed to load)."""
     from pipeline.clips import Clip
@@ -203,12 +221,22 @@ def _rig_only(rig: str) -> tuple[dict, bytes]:
     return {**doc, "animations": []}, blob
 
 
-def write_library(run_dir: str | Path, exported, skipped=(), *, fps: float = 30.0) -> Path:
-    """Write ``clips/library.glb`` and ``clips/graph.json``; returns the library's path."""
+def _gltf_states(run_dir: Path) -> bool:
+    """Whether the run's states come from a glTF file (the first state's clip)."""
+    refs = resolved_states(run_dir)[2]
+    return bool(refs) and refs[0].clip.partition("#")[0].lower().endswith((".glb", ".gltf"))
+
+
+def write_library(run_dir: str | Path, exported, skipped=(), *, fps: float = 30.0,
+                  skeleton: str = "rig") -> Path:
+    """Write ``clips/library.glb`` and ``clips/graph.json``; returns the library's path.
+    skeleton: "source" puts the library on the states' glTF character (a BVH character's
+    library stays on the rig: it has no mesh to show)."""
     from pipeline.store import atomic_write_bytes
 
     run_dir = Path(run_dir)
-    data, graph = library_documents(run_dir, exported, list(skipped), fps=fps)
+    data, graph = library_documents(run_dir, exported, list(skipped), fps=fps,
+                                    skeleton=skeleton if _gltf_states(run_dir) else "rig")
     old = read_graph(run_dir)
     if old:  # a re-export keeps the verdicts of transitions whose clip did not change
         kept = {t["name"]: t for t in old.get("transitions", [])}

@@ -154,12 +154,14 @@ def export_end(run_dir: str | Path) -> str:
 
 def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
                bvh_scale: float = 100.0, end: str | None = None,
-               progress_fn: ProgressFn | None = None) -> ExportSummary:
+               progress_fn: ProgressFn | None = None, skeleton: str | None = None
+               ) -> ExportSummary:
     """Export every transition of ``run_dir`` into ``run_dir/clips/<transition>/``.
 
     formats: any of "glb", "bvh"; fps: export frame rate (Hz); bvh_scale: BVH units per metre
     (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
-    manifest's). Raises StoreError when ``run_dir`` is not a run directory.
+    manifest's). skeleton: "rig" or "source" (None: the manifest's ``[export] skeleton``;
+    ``on_source.py``). Raises StoreError when ``run_dir`` is not a run directory.
     """
     from pipeline.clipend.options import END_TREATMENTS
     from pipeline.store import load_runs
@@ -173,6 +175,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
                           field="--end")
     specs, manifest_end = _specs(run_dir)
     end = end or manifest_end
+    skeleton = _check_skeleton(run_dir, skeleton)  # before anything is written
     runs = load_runs(run_dir)
     best, skipped = best_rows(runs)
     summary = ExportSummary(run_dir, skipped=skipped)
@@ -182,7 +185,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     for k, (name, row) in enumerate(best.items()):
         try:
             summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps,
-                                                bvh_scale, end))
+                                                bvh_scale, end, skeleton))
         except PipelineError as exc:  # a missing clip file, ...: report it, export the rest
             summary.skipped.append((name, str(exc)))
         if progress_fn is not None:
@@ -190,12 +193,32 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     if "glb" in formats:  # the whole graph in one file for an engine (library.py)
         from pipeline.export.library import write_library
 
-        summary.library = write_library(run_dir, summary.exported, summary.skipped, fps=fps)
+        summary.library = write_library(run_dir, summary.exported, summary.skipped, fps=fps,
+                                        skeleton=skeleton)
     return summary
 
 
+def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
+    """The skeleton to export on, checked: "source" needs every state on one character."""
+    from pipeline.clips.character import SKELETONS, character_file
+    from pipeline.export.on_source import run_skeleton
+
+    skeleton = skeleton or run_skeleton(run_dir)
+    if skeleton not in SKELETONS:
+        raise ConfigError(f"expected one of {', '.join(SKELETONS)}, got {skeleton!r}",
+                          field="--skeleton")
+    if skeleton == "source":
+        from pipeline.export.library import resolved_states
+
+        states = resolved_states(run_dir)[2]
+        character_file([(st.name, st.clip) for st in states],
+                       source=str(run_dir / "manifest.resolved.toml"))
+    return skeleton
+
+
 def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],
-                fps: float, bvh_scale: float, end: str) -> ExportedTransition:
+                fps: float, bvh_scale: float, end: str, skeleton: str = "rig"
+                ) -> ExportedTransition:
     from pipeline.export.preview import clamp_to_limits, preview_clip
     from pipeline.export.sidecar import sidecar
     from pipeline.jobs import spec_from_json
@@ -209,15 +232,25 @@ def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple
     clip, clamped = clamp_to_limits(transition_clip(problem, x, fps=fps, name=name,
                                                        end=end))
     preview, segments = preview_clip(problem, clip)
+    on_source = None
+    if skeleton == "source":  # the character's own skeleton (on_source.py)
+        from pipeline.export.on_source import source_encoder
+
+        on_source = source_encoder(spec, clip, preview, segments,
+                                   names=(str(row["source"]), str(row["target"])))
     folder = run_dir / "clips" / name
     files: dict[str, Path] = {}
-    for label, c in (("transition", clip), ("preview", preview)):
-        for fmt in formats:
-            path = folder / f"{label}.{fmt}"
-            atomic_write_bytes(path, _encode(c, fmt, bvh_scale))
-            files[f"{label}.{fmt}"] = path
+    encoded = {f"{label}.{fmt}": (on_source.encode(label, fmt)
+                                  if on_source and fmt in on_source.formats
+                                  else _encode(c, fmt, bvh_scale))
+               for label, c in (("transition", clip), ("preview", preview)) for fmt in formats}
+    for file_name, data in encoded.items():  # every file encoded before any is written
+        atomic_write_bytes(folder / file_name, data)
+        files[file_name] = folder / file_name
     meta = sidecar(row, spec, clip, files, clamped=clamped, preview=segments,
                    bvh_scale=bvh_scale)
+    if on_source:
+        meta["skeleton"] = on_source.describe()
     files["transition.json"] = folder / "transition.json"
     atomic_write_bytes(files["transition.json"], (json.dumps(meta, indent=2) + "\n").encode())
     return ExportedTransition(name, str(row["run_id"]), folder, files,

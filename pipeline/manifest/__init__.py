@@ -63,6 +63,11 @@ def load_manifest(path: str | Path, *, scale: float = 1.0, budget_scale: float =
     _check_specs(manifest)
     if check_clips:
         check_clip_times(manifest)
+        if manifest.export_skeleton == "source":  # one character file, before any run
+            from pipeline.clips.character import character_file
+
+            character_file([(st.name, st.clip) for st in manifest.states],
+                           source=manifest.source)
         manifest = check_start_poses(manifest)
     return manifest
 

@@ -152,6 +152,7 @@ class Manifest:
     budget_scale: float = 1.0
     repeats_set: int = 0
     export_end: str = policy.END  # [export] end: the clip's end treatment (docs/export.md)
+    export_skeleton: str = "rig"  # [export] skeleton: "rig" or "source" (docs/export.md)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
 

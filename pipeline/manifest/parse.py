@@ -100,20 +100,27 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
         repeats=defaults.integer("repeats", 1, minimum=1, maximum=MAX_REPEATS, what="repeats"),
         sampler_options=_parse_sampler_options(top.table("sampler", {})),
         description=top.string("description", ""),
-        export_end=_parse_export(top.table("export", {})),
+        **_parse_export(top.table("export", {})),
     )
 
 
-def _parse_export(t: Table) -> str:
-    """``[export] end``: the exported clip's end treatment (``pipeline.clipend.options``)."""
+def _parse_export(t: Table) -> dict:
+    """``[export] end``: the exported clip's end treatment (``pipeline.clipend.options``);
+    ``skeleton``: "rig" or "source" (``pipeline.clips.character``)."""
     from pipeline.clipend.options import END_TREATMENTS
+    from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS
 
-    t.finish(("end",))
+    t.finish(("end", "skeleton"))
+    skeleton = t.string("skeleton", DEFAULT_SKELETON,
+                        expected=" or ".join(f'"{k}"' for k in SKELETONS))
+    if skeleton not in SKELETONS:
+        raise t.error(f"expected {' or '.join(repr(k) for k in SKELETONS)}, got {skeleton!r}",
+                      "skeleton")
     end = t.string("end", policy.END, expected=" or ".join(f'"{e}"' for e in END_TREATMENTS))
     if end not in END_TREATMENTS:
         raise t.error(f"expected {' or '.join(repr(e) for e in END_TREATMENTS)}, got {end!r}",
                       "end")
-    return end
+    return {"export_end": end, "export_skeleton": skeleton}
 
 
 def _parse_settings(t: Table, base: RunSettings) -> RunSettings:

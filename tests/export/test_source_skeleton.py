@@ -1,0 +1,258 @@
+"""``[export] skeleton = "source"``: transitions written on the character's own skeleton.
+
+Real runs (12 samples, in this process) of RobotExpressive's own states (Idle -> Sitting,
+Idle -> Running) and of the CMU walk (0.5 s -> 2.0 s), exported on the rig and on the source;
+the files are read back with this project's importers, the Khronos validator, three.js and
+``bvhio``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pipeline.clips.bvh import load_bvh_clip, read_bvh
+from pipeline.clips.gltf import load_gltf_clip
+from pipeline.errors import ManifestError
+from pipeline.export import export_run
+from pipeline.export.file_skeleton import file_skeleton
+
+from .conftest import DATA
+
+ROBOT, CMU = DATA / "RobotExpressive.glb", DATA / "cmu_walk.bvh"
+MANIFEST = """
+name = "{name}"
+seed = 3
+[defaults]
+samples = 12
+random_samples = 4
+batch_size = 6
+control_points = 5
+[export]
+skeleton = "source"
+"""
+ROBOT_STATES = f"""
+[states.idle]
+clip = "{ROBOT}#Idle"
+at = 1.0
+[states.sit]
+clip = "{ROBOT}#Sitting"
+[states.run]
+clip = "{ROBOT}#Running"
+at = 0.3
+[[transitions]]
+from = "idle"
+to = "sit"
+[[transitions]]
+from = "idle"
+to = "run"
+"""
+CMU_STATES = f"""
+[states.a]
+clip = "{CMU}"
+at = 0.5
+[states.b]
+clip = "{CMU}"
+at = 2.0
+[[transitions]]
+from = "a"
+to = "b"
+"""
+
+
+def _run(tmp_path_factory, build_run_dir, name: str, states: str):
+    root = tmp_path_factory.mktemp(name)
+    (root / "m.toml").write_text(MANIFEST.format(name=name) + states)
+    return build_run_dir(root / "m.toml", root / "run")
+
+
+def _exported_twice(run, name: str, fmt: str):
+    """The transition exported on the rig (read back), then on the source (the manifest's)."""
+    load = load_gltf_clip if fmt == "glb" else load_bvh_clip
+    export_run(run, skeleton="rig")
+    on_rig = load(run / "clips" / name / f"transition.{fmt}")
+    summary = export_run(run)
+    return on_rig, summary
+
+
+@pytest.fixture(scope="module")
+def robot_run(tmp_path_factory, build_run_dir):
+    run = _run(tmp_path_factory, build_run_dir, "robot", ROBOT_STATES)
+    on_rig, summary = _exported_twice(run, "idle-sit", "glb")
+    assert [e.transition for e in summary.exported] == ["idle-sit", "idle-run"], summary.skipped
+    return run, on_rig
+
+
+@pytest.fixture(scope="module")
+def cmu_run(tmp_path_factory, build_run_dir):
+    run = _run(tmp_path_factory, build_run_dir, "cmu", CMU_STATES)
+    on_rig, summary = _exported_twice(run, "a-b", "bvh")
+    assert [e.transition for e in summary.exported] == ["a-b"], summary.skipped
+    return run, on_rig
+
+
+def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per row, the angle (rad) between quaternions (..., 4)."""
+    return (Rotation.from_quat(a.reshape(-1, 4)).inv() * Rotation.from_quat(b.reshape(-1, 4))
+            ).magnitude().reshape(a.shape[:-1])
+
+
+def _clamped_bones(run, names) -> set[str]:
+    """Rig bones whose hinges the states' clips push past the rig's limits (the round trip
+    carries their excess back, so the file's own pose is met at the seams)."""
+    from pipeline.clips import load_clip
+
+    bones = set()
+    for ref in names:
+        clip = load_clip(ref)
+        bones |= {j.rsplit("_", 1)[0] for j in clip.notes["retarget"]["clamped"]}
+    return bones
+
+
+def _below(sk, b: int, bones: set[str]) -> bool:
+    """Whether rig bone b is one of ``bones`` or hangs below one (its local angles then make up
+    for its parent's carried excess)."""
+    while b >= 0:
+        if sk.names[b] in bones:
+            return True
+        b = sk.parent[b]
+    return False
+
+
+def test_round_trip_on_the_robot(robot_run):
+    run, on_rig = robot_run
+    back = load_gltf_clip(run / "clips" / "idle-sit" / "transition.glb")
+    from pipeline.clips.bonemaps import ROBOT_EXPRESSIVE
+
+    assert back.notes["retarget"]["mapped"] == {r: f for f, r in ROBOT_EXPRESSIVE.items()}
+    from pipeline.clips.retarget import rig_skeleton
+
+    sk = rig_skeleton(back.rig)
+    clamped = _clamped_bones(run, [f"{ROBOT}#Idle", f"{ROBOT}#Sitting"])
+    assert clamped == {"RightHand"}, clamped
+    for b, name in enumerate(sk.names[1:], 1):
+        err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
+        assert err < (0.005 if _below(sk, b, clamped) else 1e-3), (name, err)
+
+
+def test_robot_seams_are_the_files_own_poses(robot_run):
+    """Every joint, mapped or not: the first frame is Idle at 1.0 s, the last Sitting at 0 s
+    (the places of the hips and of the feet, which hang from the root, aside: the simulation
+    decides them), so neither seam jumps more than a crossfade (which starts and ends on those
+    poses)."""
+    run, _ = robot_run
+    skel = file_skeleton(run / "clips" / "idle-sit" / "transition.glb")
+    pose = skel.local_pose(None, np.array([0.0, 100.0]))  # the first and the last frame
+    robot = file_skeleton(ROBOT)
+    fps = 30.0
+    idle = robot.local_pose("Idle", np.array([1.0 - 1 / fps, 1.0]))
+    sit = robot.local_pose("Sitting", np.array([0.0, 1 / fps]))
+    jump_in, fade_in = _angles(pose.rot[0], idle.rot[1]), _angles(idle.rot[0], idle.rot[1])
+    jump_out, fade_out = _angles(pose.rot[-1], sit.rot[0]), _angles(sit.rot[0], sit.rot[1])
+    assert jump_in.max() < 1e-5 and jump_out.max() < 1e-5
+    assert (_angles(idle.rot[0], pose.rot[0]).max() <= fade_in.max() + 1e-5
+            and _angles(pose.rot[-1], sit.rot[1]).max() <= fade_out.max() + 1e-5)
+    placed = [skel.names.index(n) for n in ("Body", "FootL", "FootR")]  # hips; IK-style feet
+    moved = np.abs(pose.pos[-1] - sit.pos[0]).max(axis=1)
+    assert np.all(np.delete(moved, placed) < 1e-5), "only hips and feet placed by the simulation"
+
+
+def test_robot_library_carries_the_robot(robot_run, validator, three_loader):
+    run, _ = robot_run
+    clips = run / "clips"
+    files = [clips / "library.glb", clips / "idle-sit" / "transition.glb",
+             clips / "idle-sit" / "preview.glb"]
+    for report in validator(files):
+        assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
+    (lib, single, _) = three_loader(files)
+    assert lib["skinned_meshes"] == 4 and {"Torso_1", "Palm2L", "Middle2L"} <= set(lib["bones"])
+    names = [a["name"] for a in lib["animations"]]
+    assert names == ["state:idle", "state:sit", "state:run", "idle->sit", "idle->run"]
+    assert all(a["unbound"] == 0 and a["valid"] for a in lib["animations"] + single["animations"])
+    graph = json.loads((clips / "graph.json").read_text())
+    assert graph["skeleton"] == {"kind": "source", "file": "RobotExpressive.glb"}
+    meta = json.loads((clips / "idle-sit" / "transition.json").read_text())
+    assert meta["skeleton"]["kind"] == "source" and meta["skeleton"]["joints"] == 43
+    assert meta["skeleton"]["formats"] == ["glb"]
+
+
+def test_cmu_transition_is_bvh_on_the_cmu_hierarchy(cmu_run):
+    run, on_rig = cmu_run
+    path = run / "clips" / "a-b" / "transition.bvh"
+    mine, theirs = read_bvh(path), read_bvh(CMU)
+    assert [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in mine.joints] == \
+        [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in theirs.joints]
+    back = load_bvh_clip(path)
+    clamped = _clamped_bones(run, [str(CMU)])
+    from pipeline.clips.retarget import rig_skeleton
+
+    sk = rig_skeleton(back.rig)
+    for b, name in enumerate(sk.names[1:], 1):
+        err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
+        assert err < (0.012 if _below(sk, b, clamped) else 1e-3), (name, err)
+
+
+def test_cmu_transition_reads_in_bvhio(cmu_run):
+    bvhio = pytest.importorskip("bvhio", reason="bvhio (a test dependency) is not installed")
+    run, _ = cmu_run
+    path = run / "clips" / "a-b" / "transition.bvh"
+    theirs = bvhio.readAsBvh(str(CMU))
+    mine = bvhio.readAsBvh(str(path))
+
+    def joints(bvh):
+        out = []
+
+        def walk(j):
+            out.append((j.Name, tuple(j.Channels)))
+            for c in j.Children:
+                walk(c)
+        walk(bvh.Root)
+        return out
+
+    assert joints(mine) == joints(theirs)
+    assert mine.FrameCount == read_bvh(path).frames.shape[0] and mine.FrameTime == pytest.approx(1 / 30)
+
+
+MIXED = f"""
+[states.idle]
+clip = "{ROBOT}#Idle"
+at = 1.0
+[states.walk]
+clip = "{CMU}"
+at = 0.5
+[[transitions]]
+from = "idle"
+to = "walk"
+"""
+
+
+@pytest.mark.parametrize("states,match", [
+    (MIXED, r"state 'walk' comes from .*cmu_walk.bvh, whose skeleton is not the one of state "
+            r"'idle' .*valid choices: skeleton = \"rig\""),
+    (MIXED.replace(f'"{CMU}"', '"stand"'), r"state 'walk' takes the built-in .*'stand'"),
+])
+def test_states_on_two_skeletons_are_refused_before_any_run(tmp_path, states, match):
+    from pipeline.manifest import load_manifest
+
+    path = tmp_path / "m.toml"
+    path.write_text(MANIFEST.format(name="mixed") + states)
+    with pytest.raises(ManifestError, match=match) as info:
+        load_manifest(path)
+    assert info.value.field == "export.skeleton" and info.value.source == str(path)
+    path.write_text(MANIFEST.format(name="mixed").replace('"source"', '"cartoon"') + states)
+    with pytest.raises(ManifestError, match="expected 'rig' or 'source', got 'cartoon'"):
+        load_manifest(path)
+
+
+def test_export_on_the_source_of_a_mixed_run_writes_nothing(tmp_path, build_run_dir):
+    from pipeline.errors import ConfigError
+
+    (tmp_path / "m.toml").write_text(MANIFEST.format(name="mixed").replace(
+        'skeleton = "source"', 'skeleton = "rig"') + MIXED)
+    run = build_run_dir(tmp_path / "m.toml", tmp_path / "run")
+    with pytest.raises(ConfigError, match="state 'walk' comes from") as info:
+        export_run(run, skeleton="source")
+    assert info.value.field == "export.skeleton"
+    assert not (run / "clips").exists(), "nothing written"
