@@ -5,7 +5,8 @@ Prints the file's skeleton (joint tree), frame rate, frame count and duration, i
 names, the hierarchy's guesses and why), mapping coverage (mapped / unmapped rig bones, unused
 file joints), the leg-length scale, ground shift, and the clamping summary (which joints were
 clamped to the rig's limits, by how much, in how many frames). The file type is told by its
-content, not its name. ``--bone-map`` takes a TOML file (``file bone = "rig bone"`` lines,
+content, not its name. ``--preview OUT.glb`` also writes the imported animation on the rig
+and on the file's own skeleton (``pipeline/export/mapping_preview.py``). ``--bone-map`` takes a TOML file (``file bone = "rig bone"`` lines,
 top level or under ``[bone_map]``) or the name of an example map (``robot-expressive``);
 ``--map FILE_BONE=RIG_BONE`` adds single entries.
 
@@ -31,6 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scale", type=float, default=None, metavar="M",
                         help="BVH: metres per file unit (default: guessed from the hip height)")
     parser.add_argument("--no-tree", action="store_true", help="do not print the joint tree")
+    parser.add_argument("--preview", metavar="OUT.glb", default=None,
+                        help="write the imported animation on the rig (OUT.glb) and on the "
+                             "file's own skeleton (OUT.source.glb or .bvh) to check the "
+                             "mapping in a viewer")
     parser.add_argument("--json", action="store_true", help="print the description as JSON")
 
 
@@ -90,6 +95,12 @@ def describe(path: str, animation: str | None, args: argparse.Namespace) -> dict
         return info
     info["retarget"] = clip.notes["retarget"]
     info["clip"] = {"fps": clip.fps, "frames": clip.n_frames, "duration": clip.duration}
+    if getattr(args, "preview", None):
+        from pipeline.export.mapping_preview import write_mapping_preview
+
+        written = write_mapping_preview(path, animation, clip, args.preview,
+                                        bone_map=read_bone_map(args.bone_map, args.map))
+        info["preview"] = [str(p) for p in written]
     return info
 
 
@@ -125,6 +136,9 @@ def _print(info: dict, tree: bool) -> None:
     print(f"units       {r['unit_m']:.4g} m/unit ({r['unit']}); leg scale {r['scale']:.4g}; "
           f"ground shift {r['ground_shift_m']:+.3f} m"
           + ("; first frame dropped (a lead-in pose)" if r.get("dropped_first_frame") else ""))
+    if info.get("preview"):
+        print(f"preview     {info['preview'][0]} (on the rig), {info['preview'][1]} (on the "
+              "file's skeleton: mapped joints as the rig carries them)")
     clamps = r["clamped"]
     if not clamps:
         print("clamping    none (every joint within the rig's limits)")

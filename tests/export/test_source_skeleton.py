@@ -256,3 +256,31 @@ def test_export_on_the_source_of_a_mixed_run_writes_nothing(tmp_path, build_run_
         export_run(run, skeleton="source")
     assert info.value.field == "export.skeleton"
     assert not (run / "clips").exists(), "nothing written"
+
+
+def test_clip_info_preview_on_the_rig_and_on_the_robot(tmp_path, capsys, validator):
+    from pipeline.cli import main
+
+    out = tmp_path / "check.glb"
+    assert main(["clip-info", f"{ROBOT}#Walking", "--no-tree", "--preview", str(out)]) == 0
+    assert f"preview     {out} (on the rig), {tmp_path / 'check.source.glb'}" in \
+        capsys.readouterr().out
+    for report in validator([out, tmp_path / "check.source.glb"]):
+        assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
+    imported = load_gltf_clip(ROBOT, animation="Walking")
+    on_rig = load_gltf_clip(out)
+    on_robot = load_gltf_clip(tmp_path / "check.source.glb")
+    np.testing.assert_allclose(on_rig.qpos[:, 7:], imported.qpos[:, 7:], atol=1e-4)
+    # no residual in a preview: the robot shows exactly what the rig carries
+    np.testing.assert_allclose(on_robot.qpos[:, 7:], imported.qpos[:, 7:], atol=1e-4)
+
+
+def test_clip_info_preview_of_the_cmu_walk_is_bvh_on_its_hierarchy(tmp_path, capsys):
+    from pipeline.cli import main
+
+    out = tmp_path / "walk.glb"
+    assert main(["clip-info", str(CMU), "--no-tree", "--preview", str(out)]) == 0
+    source = tmp_path / "walk.source.bvh"
+    assert [j.name for j in read_bvh(source).joints] == [j.name for j in read_bvh(CMU).joints]
+    np.testing.assert_allclose(load_bvh_clip(source).qpos[:, 7:],
+                               load_bvh_clip(CMU).qpos[:, 7:], atol=1e-4)
