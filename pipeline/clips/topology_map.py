@@ -308,8 +308,9 @@ def _left_axis(t: _Tree, legs, decoded, up) -> tuple[np.ndarray | None, str]:
             d = nxt - t.pos[joints[2]]
             fwd.append(d - (d @ up) * up)
     if fwd and np.linalg.norm(np.mean(fwd, axis=0)) > 1e-3 * t.size:
-        return np.cross(up, np.mean(fwd, axis=0)), "from the rest pose (left = up x the feet's direction)"
-    if any(_side_names(t, *pair[1:]) for pair in (legs,)):
+        return (np.cross(up, np.mean(fwd, axis=0)),
+                "from the rest pose (left = up x the feet's direction)")
+    if _side_names(t, *legs[1:]):
         return None, "from the joints' side markers (the feet do not show forward)"
     return np.array([1.0, 0.0, 0.0]), "left = +X (glTF's, Blender's and BVH's convention; " \
                                       "the feet do not show forward and the names no side)"

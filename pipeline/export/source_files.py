@@ -72,7 +72,8 @@ def _drop_animations(doc: dict) -> None:
     """Remove the animations and the accessors and buffer views only they used (indices of
     the rest renumbered), so the copy has no unused objects."""
     anims = doc.pop("animations", [])
-    used_by_anims = {s[k] for a in anims for s in a.get("samplers", []) for k in ("input", "output")}
+    used_by_anims = {s[k] for a in anims for s in a.get("samplers", [])
+                     for k in ("input", "output")}
     keep = [i for i in range(len(doc.get("accessors", [])))
             if i not in used_by_anims or _accessor_used_elsewhere(doc, i)]
     new_acc = {old: new for new, old in enumerate(keep)}

@@ -79,10 +79,19 @@ def _descends(parents, j: int, ancestor: int) -> bool:
     return False
 
 
-@functools.lru_cache(maxsize=8)
 def source_frame(path: str, animation: str | None, rig: str,
                  bone_map: tuple[tuple[str, str], ...] = ()) -> SourceFrame:
-    """The file's relation to the rig, by the importer's own steps (same map, same A, C_b)."""
+    """The file's relation to the rig, by the importer's own steps (same map, same A, C_b);
+    cached per file modification time."""
+    from pathlib import Path
+
+    return _source_frame(str(path), Path(path).stat().st_mtime_ns, animation, rig,
+                         tuple(bone_map))
+
+
+@functools.lru_cache(maxsize=8)
+def _source_frame(path: str, _mtime_ns: int, animation: str | None, rig: str,
+                  bone_map: tuple[tuple[str, str], ...]) -> SourceFrame:
     from pipeline.clips.bonemaps import resolve_bone_map
     from pipeline.clips.bvh import bvh_motion
     from pipeline.clips.gltf import gltf_motion

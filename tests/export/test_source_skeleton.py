@@ -212,7 +212,8 @@ def test_cmu_transition_reads_in_bvhio(cmu_run):
         return out
 
     assert joints(mine) == joints(theirs)
-    assert mine.FrameCount == read_bvh(path).frames.shape[0] and mine.FrameTime == pytest.approx(1 / 30)
+    assert mine.FrameCount == read_bvh(path).frames.shape[0]
+    assert mine.FrameTime == pytest.approx(1 / 30)
 
 
 MIXED = f"""
