@@ -37,7 +37,8 @@ of 0.74); it was measured only out of motion.
 The classifier (``classify``) is one replaceable function: it measures each end's motion
 speed (``pipeline.motion.moving.state_speed``: over a 0.2 s window of the clip around the
 state's time, the median of the root's or the feet's horizontal speed, whichever is larger)
-against ``MOVING_SPEED`` and returns a ``Motion``, which says the case and why. Nothing in the core imports this module.
+against ``MOVING_SPEED`` and returns a ``Motion``, which says the case and why. Nothing in the
+core imports this module.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ from pipeline.errors import ConfigError, PipelineError
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
 from pipeline.motion.spec import Sigmas, TransitionSpec
+from pipeline.motion.tail import TrackedTail
 
 AUTO = "auto"  # the explicit marker: "chosen per transition by this policy"
 
@@ -63,25 +65,28 @@ MOVING_SPEED = 0.25  # m/s, the motion speed (moving.state_speed) above which a 
 STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
 CASES = (STILL, OUT_OF_MOTION, INTO_MOTION)
 AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
-AUTO_SETTINGS = ("balance", "guess") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
+AUTO_SETTINGS = ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
 SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
 
 
 @dataclass(frozen=True)
 class CaseDefaults:
     """One case's defaults: all six sigmas (P, R m; V m/s; J m/s^3; D; S m/s, inf = off), the
-    balance layer's gains (None = off) and the crossfade guess (None = the thesis's guess)."""
+    balance layer's gains (None = off), the crossfade guess (None = the thesis's guess) and the
+    tracked tail (``pipeline.motion.tail``; None = off: the simulation ends at the last control
+    point)."""
 
     sigmas: Sigmas
     balance: BalanceGains | None
     guess: CrossfadeGuess | None
+    tail: TrackedTail | None = None
 
 
 _STILL_SIGMAS = Sigmas(P=0.2, R=0.2, V=0.4, J=100.0, D=1.0, S=math.inf)
 DEFAULTS: dict[str, CaseDefaults] = {
     STILL: CaseDefaults(_STILL_SIGMAS, None, None),
     OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
-                                BalanceGains(), CrossfadeGuess()),
+                                BalanceGains(), CrossfadeGuess(), TrackedTail()),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
                               BalanceGains(), CrossfadeGuess()),
 }
@@ -153,36 +158,40 @@ class Resolved:
     balance: BalanceGains | None
     guess: CrossfadeGuess | None
     auto: frozenset[str] = field(default_factory=frozenset)
+    tail: TrackedTail | None = None
 
 
 def resolve(motion: Motion, *, sigmas: Mapping[str, float | str] | None = None,
             balance: BalanceGains | None | str = AUTO,
-            guess: CrossfadeGuess | None | str = AUTO) -> Resolved:
+            guess: CrossfadeGuess | None | str = AUTO,
+            tail: TrackedTail | None | str = AUTO) -> Resolved:
     """The one resolver: ``motion``'s case defaults for every setting given as ``AUTO``.
 
     sigmas: sigma name -> value or ``AUTO``; a name not given is ``AUTO`` (any sigma may be:
-    those outside ``AUTO_SIGMAS`` are the same in every case). balance, guess: a value (None =
-    off / the thesis's guess) or ``AUTO``.
+    those outside ``AUTO_SIGMAS`` are the same in every case). balance, guess, tail: a value
+    (None = off / the thesis's guess / no tail) or ``AUTO``.
     """
     d, given = DEFAULTS[motion.case], dict(sigmas or {})
     auto = {f"sigma.{n}" for n in Sigmas.NAMES if given.get(n, AUTO) == AUTO}
     values = {n: getattr(d.sigmas, n) if f"sigma.{n}" in auto else given[n]
               for n in Sigmas.NAMES}
     auto &= set(AUTO_SETTINGS)
-    auto |= {k for k, v in (("balance", balance), ("guess", guess)) if v == AUTO}
+    auto |= {k for k, v in (("balance", balance), ("guess", guess), ("tail", tail)) if v == AUTO}
     return Resolved(motion, Sigmas(**values), d.balance if balance == AUTO else balance,
-                    d.guess if guess == AUTO else guess, frozenset(auto))
+                    d.guess if guess == AUTO else guess, frozenset(auto),
+                    d.tail if tail == AUTO else tail)
 
 
 def resolve_spec(spec: TransitionSpec, *, sigmas: Mapping[str, float | str] | None = None,
                  balance: BalanceGains | None | str = AUTO,
-                 guess: CrossfadeGuess | None | str = AUTO) -> tuple[TransitionSpec, Resolved]:
+                 guess: CrossfadeGuess | None | str = AUTO,
+                 tail: TrackedTail | None | str = AUTO) -> tuple[TransitionSpec, Resolved]:
     """``spec`` with its sigmas, balance layer and guess resolved (``classify`` then
     ``resolve``; the arguments as ``resolve``'s, a sigma not given is "auto"): what
     ``evaluate`` and a bench that builds its own spec run. Returns the spec and the why."""
     r = resolve(classify(spec.rig, spec.source, spec.target),
-                sigmas=sigmas, balance=balance, guess=guess)
-    return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess), r
+                sigmas=sigmas, balance=balance, guess=guess, tail=tail)
+    return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess, tail=r.tail), r
 
 
 def auto_text(setting: str) -> str:
@@ -208,13 +217,16 @@ def format_value(setting: str, value) -> str:
     if setting == "guess":
         return "thesis" if value is None else "crossfade" + (
             "" if value == CrossfadeGuess() else " (custom)")
+    if setting == "tail":
+        return "off" if value is None else f"{value.duration:g} s" + (
+            "" if value == TrackedTail() else " (custom)")
     return "off" if math.isinf(value) else f"{value:g}"
 
 
 def defaults_table() -> str:
     """The per-case defaults as a Markdown table (docs/manifest.md carries it verbatim)."""
     rows = ["| setting | " + " | ".join(CASES) + " |", "|---|" + "---|" * len(CASES)]
-    for s in ("balance", "guess") + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
+    for s in ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
         unit = SIGMA_UNITS.get(s.split(".")[-1], "") if s.startswith("sigma.") else ""
         label = f"`{s}`" + (f" ({unit})" if unit else "") + ("" if s in AUTO_SETTINGS else
                                                              ", not auto")

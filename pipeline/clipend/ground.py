@@ -14,7 +14,9 @@ Used by the end window's guard (``inertialize.plant_feet``: ``below`` frame by f
 solves the legs, then ``raise_window`` for what the fade-in left below) and, for the
 ``planted`` end, over the whole clip (``lift_above_ground``): every frame but the first (the
 source's pose, the seam into the clip) and the last (the goal's pose, which the clip must end
-on exactly), the raises faded to zero towards both ends so the lift adds no kink of its own.
+on exactly), the raises faded in over ``LIFT_START`` frame after the first (the simulation's
+first landing sinks there; a longer fade left 7-17 mm of it below the ground on the studio
+graph) and out over ``LIFT_SMOOTHING`` frames before the last.
 Positions in m.
 """
 
@@ -24,13 +26,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.clipend.curves import end_taper, envelope
+from pipeline.clipend.curves import envelope, hermite5
 
 if TYPE_CHECKING:
     from pipeline.clipend.leg_ik import LegSolver
 
 GUARD_SMOOTHING = 3  # frames either side over which the end window's height changes are smoothed
 LIFT_SMOOTHING = 5  # frames either side of the whole clip's lift (1/6 s at 30 Hz)
+# frames over which the lift fades in after the first frame: the simulation's first landing
+# sinks within 1-4 frames (out of a walk or a run: 7-17 mm at frames 1-3 on the studio graph),
+# inside a fade of LIFT_SMOOTHING frames, which left most of it below the ground
+LIFT_START = 1
 
 
 def floors(solver: LegSolver, sim: np.ndarray) -> np.ndarray:
@@ -63,8 +69,17 @@ def push_above(solver: LegSolver, frames: np.ndarray, weight: np.ndarray, *, smo
 def lift_above_ground(solver: LegSolver, frames: np.ndarray) -> np.ndarray:
     """``frames`` (F, 7 + J) with the root raised where a body is below the ground, the first
     and last frame kept (a copy, or ``frames`` itself when nothing is below)."""
-    return push_above(solver, frames, end_taper(len(frames), LIFT_SMOOTHING),
-                      smoothing=LIFT_SMOOTHING)
+    return push_above(solver, frames, lift_weight(len(frames)), smoothing=LIFT_SMOOTHING)
+
+
+def lift_weight(n: int, *, start: int | None = None, end: int = LIFT_SMOOTHING) -> np.ndarray:
+    """(n,) the lift's weight per frame: 0 at the first and the last frame, rising to 1 over
+    ``start`` frames after the first (``LIFT_START``) and falling over ``end`` frames before
+    the last (quintic ramps, ``curves.hermite5``)."""
+    start = LIFT_START if start is None else start
+    k = np.arange(n, dtype=float)
+    s, e = (max(1, min(h, (n - 1) // 2)) for h in (start, end))
+    return hermite5(k / s)[0] * hermite5((n - 1 - k) / e)[0]
 
 
 def raise_window(solver: LegSolver, floor: np.ndarray, out: np.ndarray,

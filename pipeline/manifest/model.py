@@ -44,7 +44,7 @@ class RunSettings:
     transition by the defaults policy (``pipeline.defaults``), as are the sigmas named in
     ``auto_sigmas`` (``AUTO_SIGMAS`` the manifest did not set, or set to "auto"; ``sigmas``
     then holds placeholders). Unset values are the policy's. tail: the tracked tail
-    (``pipeline.motion.tail``; None = off).
+    (``pipeline.motion.tail``; None = off), ``AUTO`` too.
     """
 
     samples: int = 4000
@@ -58,7 +58,7 @@ class RunSettings:
     min_duration: float = policy.MIN_DURATION
     balance: BalanceGains | None | str = AUTO
     guess: CrossfadeGuess | None | str = AUTO
-    tail: TrackedTail | None = None
+    tail: TrackedTail | None | str = AUTO
     auto_sigmas: frozenset[str] = AUTO_SIGMAS
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 

@@ -205,15 +205,17 @@ def _parse_guess(t: Table, base):
 
 
 def _parse_tail(t: Table, base):
-    """``tail = false | true | { duration = ..., lead = ..., ramp = ... }`` (true: the
-    default tracked tail, ``pipeline.motion.tail``)."""
+    """``tail = "auto" | false | true | { duration = ..., lead = ..., ramp = ... }`` (true:
+    the default tracked tail, ``pipeline.motion.tail``)."""
     if not t.has("tail"):
         return base
     value = t.raw("tail")
+    if value == AUTO:
+        return AUTO
     if isinstance(value, bool):
         return TrackedTail() if value else None
     if not isinstance(value, dict):
-        raise t.error(f"expected true, false or a table of tail parameters, got "
+        raise t.error(f"expected \"auto\", true, false or a table of tail parameters, got "
                       f"{describe(value)}", "tail")
     tt = t.table("tail")
     tt.finish(TrackedTail.NAMES)

@@ -41,8 +41,8 @@ def settings_dict(s: RunSettings) -> dict[str, Any]:
             d[key] = value if value == AUTO else _plain(value)
         elif s.moving:
             d[key] = off
-    if s.tail is not None:  # off: left out, so runs without it keep their ids
-        d["tail"] = _plain(s.tail)
+    if s.tail is not None:  # off: left out, so runs without it keep the ids they had before it
+        d["tail"] = s.tail if s.tail == AUTO else _plain(s.tail)
     return d
 
 

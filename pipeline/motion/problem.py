@@ -77,7 +77,8 @@ class _Core:
         # the start state settles open-loop, with or without the balance layer
         settle = self.sim if spec.balance is None else BatchSimulator(self.model, self.rig,
                                                                       capacity=1)
-        self.start = _settled(self.start, settle, self.start_angles, self.rig.torque_max)
+        self.start = _settled(_above_ground(self.start, self.rig.name), settle,
+                              self.start_angles, self.rig.torque_max)
         self.importance = self.rig.importance
         names = self.rig.bone_names
         self.head, self.chest = names.index(self.rig.head_bone), names.index(self.rig.chest_bone)
@@ -117,6 +118,24 @@ def _settled(start: State, sim: BatchSimulator, angles: np.ndarray, torque: floa
     qpos[2] += drop
     body_pos = start.body_pos + np.array([0.0, 0.0, drop])
     return State(qpos, start.qvel, body_pos, start.body_vel)
+
+
+GROUND_TOLERANCE = 0.0005  # m: a start pose this far below the ground is left as it is
+
+
+def _above_ground(start: State, rig_name: str) -> State:
+    """The start state raised out of the ground when its pose has a body below z = 0 by more
+    than ``GROUND_TOLERANCE`` (RobotExpressive's Walking at 0.5 s: a foot 7.5 mm deep, which
+    MuJoCo would push out in the first steps, a jolt, and which every exported frame 0 would
+    show); only the root height changes. Poses on or above the ground are returned as they are."""
+    from pipeline.clipend.leg_ik import solver_for
+
+    depth = -solver_for(rig_name).lowest_point(start.qpos)
+    if depth <= GROUND_TOLERANCE:
+        return start
+    qpos = start.qpos.copy()
+    qpos[2] += depth
+    return State(qpos, start.qvel, start.body_pos + np.array([0.0, 0.0, depth]), start.body_vel)
 
 
 def _clip(state, rig_name):

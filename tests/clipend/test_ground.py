@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.clipend.curves import end_taper
-from pipeline.clipend.ground import LIFT_SMOOTHING, floors, lift_above_ground, raise_window
+from pipeline.clipend.ground import (
+    LIFT_SMOOTHING, floors, lift_above_ground, lift_weight, raise_window,
+)
 
 
 def _sinking(solver, stand, depth: float, n: int = 31) -> np.ndarray:
@@ -40,6 +42,23 @@ def test_the_lift_is_smooth(solver, stand):
 def test_a_clip_above_the_ground_is_unchanged(solver, stand):
     frames = _sinking(solver, stand, -0.01)  # a hop: everything above the floor
     assert lift_above_ground(solver, frames) is frames
+
+
+def test_a_landing_right_after_the_first_frame_is_lifted(solver, stand):
+    # the simulation's first landing: frames 1-3 sink 8 mm (out of a walk or a run)
+    frames = np.repeat(stand[None], 20, axis=0).astype(float)
+    frames[:, 2] -= solver.lowest_point(stand)
+    frames[1:4, 2] -= 0.008
+    out = lift_above_ground(solver, frames)
+    assert min(solver.lowest_point(q) for q in out) > -1e-6
+    np.testing.assert_array_equal(out[0], frames[0])
+
+
+def test_lift_weight_fades_in_after_the_first_frame_and_out_before_the_last():
+    w = lift_weight(21, start=1, end=5)
+    assert w[0] == 0.0 and w[1] == 1.0 and w[-1] == 0.0
+    assert np.all(np.diff(w[-6:]) <= 0) and 0 < w[-2] < 1
+    np.testing.assert_allclose(lift_weight(21, start=5, end=5), end_taper(21, 5))
 
 
 def test_end_taper():

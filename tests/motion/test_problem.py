@@ -159,3 +159,28 @@ def test_evaluate_command_prints_the_same_text_twice(capsys):
         outs.append(capsys.readouterr().out)
     assert outs[0] == outs[1] and "initial guess fitness f = " in outs[0]
     assert "mu_J" in outs[0] and "mu_D" in outs[0]
+
+
+def test_a_start_pose_below_the_ground_is_raised_onto_it():
+    """RobotExpressive's Walking at 0.5 s has a foot 7.5 mm below the ground: the simulation
+    starts with it on the ground (only the root height changes); stand is left as it is."""
+    from pipeline.clipend.leg_ik import solver_for
+    from pipeline.clips import Kinematics, load_clip, state_at
+    from pipeline.motion.problem import GROUND_TOLERANCE, _above_ground
+    from pipeline.motion.scene import build_model
+    from pipeline.paths import project_root
+    from pipeline.rig import load_rig
+
+    kin = Kinematics(load_rig("humanoid30"), build_model("humanoid30"))
+    solver = solver_for("humanoid30")
+    clip = load_clip(str(project_root() / "examples/clips/RobotExpressive.glb#Walking"),
+                     rig="humanoid30")
+    s = state_at(clip, 0.5, kin)
+    assert solver.lowest_point(s.qpos) < -0.005
+    up = _above_ground(s, "humanoid30")
+    assert abs(solver.lowest_point(up.qpos)) < 1e-9
+    assert np.array_equal(up.qpos[3:], s.qpos[3:]) and np.array_equal(up.qvel, s.qvel)
+    np.testing.assert_allclose(up.body_pos[:, 2] - s.body_pos[:, 2], up.qpos[2] - s.qpos[2])
+    stand = state_at(load_clip("stand", rig="humanoid30"), 1.0, kin)
+    assert _above_ground(stand, "humanoid30") is stand
+    assert GROUND_TOLERANCE <= 0.001

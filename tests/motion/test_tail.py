@@ -108,7 +108,7 @@ def test_the_manifest_sets_the_tail_and_its_resolved_copy_keeps_it(tmp_path, lin
 
 
 @pytest.mark.parametrize("line, words", [
-    ('tail = "yes"', "expected true, false or a table"),
+    ('tail = "yes"', 'expected "auto", true, false or a table'),
     ("tail = { duration = 0 }", "tail.duration"),
     ("tail = { lenght = 0.4 }", "lenght"),
 ])
