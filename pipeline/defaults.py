@@ -9,8 +9,10 @@ through ``resolve_spec``. Help texts and the docs take their numbers from these 
 The same for every transition: ``SAMPLER`` (what a transition no schedule covers runs; the
 winner of ``bench optimizer``), ``SCHEDULE_SAMPLER`` (what a schedule without ``samplers``
 runs: the thesis's chained sampler), ``MIN_DURATION`` (s, the shortest transition: the cut is
-searched from there on; the thesis manifests set 0) and ``END`` (how an exported clip reaches
-the goal pose, ``docs/export.md``).
+searched from there on; the thesis manifests set 0), ``END`` (how an exported clip reaches
+the goal pose, ``docs/export.md``), the budget (``SAMPLES``, ``RANDOM_SAMPLES``,
+``BATCH_SIZE``), ``CONTROL_POINTS``, ``VELOCITY_WINDOW``, the head and chest penalties and
+``FOOTSTEP``.
 
 Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_SIGMAS``
 (including the root goal R), the balance layer and the initial guess, from ``DEFAULTS``:
@@ -59,6 +61,15 @@ SAMPLER = "cma"
 SCHEDULE_SAMPLER = "sequential"
 MIN_DURATION = 0.3  # s
 END = "planted"
+# the budget and the goals' shape, the same for every transition too (docs/manifest.md)
+SAMPLES = 4000  # evaluations per run
+RANDOM_SAMPLES = 250  # uniform samples after each reset of a kd-tree sampler
+BATCH_SIZE = 32  # samples asked together
+CONTROL_POINTS = 5  # K
+VELOCITY_WINDOW = 0.2  # s, dt_v of the state velocities
+HEAD_PENALTY = 1.0  # m_h
+CHEST_PENALTY = 1.0  # m_c
+FOOTSTEP = 0.4  # m, one footstep (``footsteps = N`` goals)
 
 MOVING_SPEED = 0.25  # m/s, the motion speed (moving.state_speed) above which a state moves
 

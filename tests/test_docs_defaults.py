@@ -45,6 +45,14 @@ STATEMENTS = {
         (r"`min_duration` \(s, default ([\d.]+)\)", (policy.MIN_DURATION,)),
         (r"`min_duration` is ([\d.]+) s", (policy.MIN_DURATION,)),
         (rf"min_duration = {NUM} # s, the shortest transition", (policy.MIN_DURATION,)),
+        (rf"samples = {NUM} # evaluations per run", (policy.SAMPLES,)),
+        (rf"random_samples = {NUM} # uniform random samples", (policy.RANDOM_SAMPLES,)),
+        (rf"batch_size = {NUM} # samples asked", (policy.BATCH_SIZE,)),
+        (rf"control_points = {NUM} # K", (policy.CONTROL_POINTS,)),
+        (rf"velocity_window = {NUM} # s, dt_v", (policy.VELOCITY_WINDOW,)),
+        (rf"head_penalty = {NUM} # m_h", (policy.HEAD_PENALTY,)),
+        (rf"chest_penalty = {NUM} # m_c", (policy.CHEST_PENALTY,)),
+        (rf"# metres per footstep \(default {NUM}\)", (policy.FOOTSTEP,)),
         (r"covers runs the sampler `([\w-]+)`", (policy.SAMPLER,)),
         (r"a schedule without `samplers` runs `([\w-]+)`", (policy.SCHEDULE_SAMPLER,)),
         (r"covers runs `([\w-]+)` when `defaults.samplers` is not set", (policy.SAMPLER,)),
@@ -99,9 +107,11 @@ STATEMENTS = {
     "docs/samplers.md": [
         (r"- `([\w-]+)` \(step [\d.]+, IPOP restarts\)[^`]*`independent`[^`]*`independent`'s "
          r"[^`]*It is the default sampler of unscheduled transitions", (policy.SAMPLER,)),
+        (r"`batch_size` in `\[defaults\]` or per transition, default ([\d.]+);",
+         (policy.BATCH_SIZE,)),
     ],
     "docs/tutorial.md": [
-        (r"4,000 samples per run, the `([\w-]+)` sampler", (policy.SAMPLER,)),
+        (r"([\d,]+) samples per run, the `([\w-]+)` sampler", (policy.SAMPLES, policy.SAMPLER)),
     ],
     "README.md": [
         (rf"sigmas: P={NUM} m, R={NUM} m, V={NUM} m/s, J={NUM} m/s\^3, D={NUM}\b",
@@ -133,7 +143,8 @@ def _same(found: str, expected) -> bool:
     if isinstance(expected, str):
         return found == expected
     try:
-        return expected is not None and float(found.rstrip(".")) == float(expected)
+        return expected is not None and float(found.rstrip(".").replace(",", "")) == float(
+            expected)
     except ValueError:
         return False
 

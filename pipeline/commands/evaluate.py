@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--offset", type=float, nargs=2, default=(0.0, 0.0),
                         metavar=("FWD", "LEFT"), help="root offset of the goal, m")
     parser.add_argument("--heading", type=float, default=0.0, help="goal heading change, deg")
-    parser.add_argument("--control-points", type=int, default=5)
+    parser.add_argument("--control-points", type=int, default=policy.CONTROL_POINTS,
+                        help=f"K, the control points (default {policy.CONTROL_POINTS})")
     parser.add_argument("--min-duration", type=float, default=None, metavar="S",
                         help=f"shortest transition, s: the cut is searched from there on "
                              f"(default {policy.MIN_DURATION:g}; 0 = the thesis's cut over every "

@@ -25,7 +25,7 @@ SCHEDULE_SAMPLERS = (policy.SCHEDULE_SAMPLER,)
 CHAINED_SAMPLERS = ("sequential", "restart-best", "cma-warm")  # carry state from step to step
 SIGMA_PARAMS = tuple(f"sigma.{n}" for n in Sigmas.NAMES)
 VARY_PARAMS = SIGMA_PARAMS + ("heading", "root_offset.forward", "root_offset.left", "footsteps")
-DEFAULT_FOOTSTEP_M = 0.4
+DEFAULT_FOOTSTEP_M = policy.FOOTSTEP
 AUTO = policy.AUTO  # balance, guess and AUTO_SIGMAS: chosen per transition (pipeline.defaults)
 AUTO_SIGMAS = frozenset(policy.AUTO_SIGMAS)  # the sigmas that may be "auto"
 
@@ -47,14 +47,14 @@ class RunSettings:
     (``pipeline.motion.tail``; None = off), ``AUTO`` too.
     """
 
-    samples: int = 4000
-    random_samples: int = 250
-    batch_size: int = 32
-    control_points: int = 5
+    samples: int = policy.SAMPLES
+    random_samples: int = policy.RANDOM_SAMPLES
+    batch_size: int = policy.BATCH_SIZE
+    control_points: int = policy.CONTROL_POINTS
     sigmas: Sigmas = policy.BASE_SIGMAS
-    velocity_window: float = 0.2
-    head_penalty: float = 1.0
-    chest_penalty: float = 1.0
+    velocity_window: float = policy.VELOCITY_WINDOW
+    head_penalty: float = policy.HEAD_PENALTY
+    chest_penalty: float = policy.CHEST_PENALTY
     min_duration: float = policy.MIN_DURATION
     balance: BalanceGains | None | str = AUTO
     guess: CrossfadeGuess | None | str = AUTO

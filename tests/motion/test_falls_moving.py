@@ -86,6 +86,12 @@ def test_a_still_transition_gets_what_a_bare_core_spec_has():
     r = policy.resolve(_classify(bare.source, bare.target))
     assert (r.sigmas, r.balance, r.guess) == (bare.sigmas, bare.balance, bare.guess)
     assert r.sigmas == Sigmas() and bare.min_duration == policy.MIN_DURATION
+    assert (bare.control_points, bare.velocity_window, bare.head_penalty, bare.chest_penalty) \
+        == (policy.CONTROL_POINTS, policy.VELOCITY_WINDOW, policy.HEAD_PENALTY,
+            policy.CHEST_PENALTY)
+    from pipeline.motion.spec import FOOTSTEP_M
+
+    assert FOOTSTEP_M == policy.FOOTSTEP
     from pipeline.clipend.options import DEFAULT_END, END_TREATMENTS
 
     assert DEFAULT_END == policy.END and policy.END in END_TREATMENTS  # a bare clip's end
