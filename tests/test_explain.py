@@ -76,11 +76,13 @@ def test_explain_says_what_each_transition_got_and_why(tmp_path, capsys):
     assert out[2:4] == ["balance      off (set)", "guess        crossfade (auto)"]
     assert still[2:4] == ["balance      off (auto)", "guess        thesis (auto)"]
     assert into[2] == "balance      on (auto)"
-    assert out[4] == "min_duration 0.5 s (set)"
-    assert still[4] == f"min_duration {policy.MIN_DURATION:g} s (default)"
-    assert still[5] == (f"sampler      jerk: {policy.SCHEDULE_SAMPLER} (default)")
-    assert out[5] == f"sampler      single: {policy.SAMPLER} (default)"
-    assert out[6] == f"end          {policy.END} (default)"
+    tails = [policy.format_value("tail", policy.DEFAULTS[c].tail) for c in policy.CASES]
+    assert [b[4] for b in (still, out, into)] == [f"tail         {t} (auto)" for t in tails]
+    assert out[5] == "min_duration 0.5 s (set)"
+    assert still[5] == f"min_duration {policy.MIN_DURATION:g} s (default)"
+    assert still[6] == (f"sampler      jerk: {policy.SCHEDULE_SAMPLER} (default)")
+    assert out[6] == f"sampler      single: {policy.SAMPLER} (default)"
+    assert out[7] == f"end          {policy.END} (default)"
 
 
 def test_without_explain_validate_prints_no_defaults(tmp_path, capsys):

@@ -46,6 +46,8 @@ def _transition_lines(manifest: Manifest, tr: TransitionDef, samplers: str) -> l
         f"({origin('balance', s.balance, case.balance)})",
         f"    guess        {policy.format_value('guess', s.guess)} "
         f"({origin('guess', s.guess, case.guess)})",
+        f"    tail         {policy.format_value('tail', s.tail)} "
+        f"({origin('tail', s.tail, case.tail)})",
         f"    min_duration {s.min_duration:g} s "
         f"({origin('min_duration', s.min_duration, policy.MIN_DURATION)})",
         f"    sampler      {samplers}",
