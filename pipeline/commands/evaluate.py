@@ -43,6 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--guess", choices=(policy.AUTO, "thesis", "crossfade"),
                         default=policy.AUTO,
                         help=f"the initial guess (default {policy.auto_text('guess')})")
+    parser.add_argument("--tail", choices=(policy.AUTO, "on", "off"), default=policy.AUTO,
+                        help=f"the tracked tail into the target clip (default "
+                             f"{policy.auto_text('tail')})")
 
 
 def _sigma_default(name: str) -> str:
@@ -92,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
           f"J={_f(sigmas.J)} m/s^3, D={_f(sigmas.D)}")
     print(f"defaults for {why.motion.why(args.source, args.target)}")
     print(f"balance layer {'on' if spec.balance else 'off'}, initial guess "
-          f"{'crossfade' if spec.guess else 'thesis'}")
+          f"{'crossfade' if spec.guess else 'thesis'}, tracked tail "
+          f"{policy.format_value('tail', spec.tail)}")
     print(f"initial guess fitness f = {r.fitness:.6f}  ({r.status}{': ' + r.reason if r.reason else ''})")
     print(f"hard cut fitness      f = {problem.hard_cut().fitness:.6f}  (the start state as the "
           f"cut; a run must beat it; cuts searched from t = {spec.min_duration:g} s)")
@@ -116,16 +120,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _motion_settings(spec, args: argparse.Namespace):
-    """The spec with the sigmas, --balance and --guess resolved by the defaults policy
+    """The spec with the sigmas, --balance, --guess and --tail resolved by the defaults policy
     (``pipeline.defaults``: an option left unset is "auto"), and why (``Resolved``)."""
     from pipeline.motion.balance import BalanceGains
     from pipeline.motion.guesses import CrossfadeGuess
+    from pipeline.motion.tail import TrackedTail
 
     sigmas = {n: getattr(args, f"sigma_{n}") for n in Sigmas.NAMES}
     return policy.resolve_spec(
         spec, sigmas={n: policy.AUTO if v is None else v for n, v in sigmas.items()},
         balance={"on": BalanceGains(), "off": None}.get(args.balance, policy.AUTO),
-        guess={"crossfade": CrossfadeGuess(), "thesis": None}.get(args.guess, policy.AUTO))
+        guess={"crossfade": CrossfadeGuess(), "thesis": None}.get(args.guess, policy.AUTO),
+        tail={"on": TrackedTail(), "off": None}.get(args.tail, policy.AUTO))
 
 
 def _f(v: float) -> str:
