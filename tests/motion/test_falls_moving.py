@@ -113,3 +113,14 @@ def test_the_moving_sigma_j_keeps_a_simulated_footstep_in_the_fitness():
     assert factor(policy.DEFAULTS[policy.STILL].sigmas.J) < 1e-30
     for case in (policy.OUT_OF_MOTION, policy.INTO_MOTION):
         assert factor(policy.DEFAULTS[case].sigmas.J) > 0.05, case
+
+
+def test_a_sigma_that_differs_between_cases_is_one_auto_chooses():
+    """The manifest gives the sigmas outside AUTO_SIGMAS as written (or the policy's base),
+    so a case default that differed there would never be used: any sigma a case changes must
+    be auto, and the docs' table marks the others "not auto"."""
+    for n in Sigmas.NAMES:
+        values = {getattr(d.sigmas, n) for d in policy.DEFAULTS.values()}
+        if n not in policy.AUTO_SIGMAS:
+            assert values == {getattr(policy.BASE_SIGMAS, n)}, n
+    assert policy.BASE_SIGMAS == policy.DEFAULTS[policy.STILL].sigmas
