@@ -257,11 +257,17 @@ def load(data: dict):
 
     from pipeline.manifest import dumps_toml, load_manifest
 
+    from pipeline.errors import ManifestError
+
     text = dumps_toml(data, "python -m pipeline bench moving: the transition it ran")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench-moving.toml"
         path.write_text(text)
-        return load_manifest(path), text
+        try:
+            return load_manifest(path), text
+        except ManifestError as exc:  # name the options, not the temporary file
+            raise ManifestError(exc.message, field=exc.field,
+                                source="bench moving's options (as a manifest)") from None
 
 
 def clip_quality(spec, path: Path, *, end: str) -> dict:
