@@ -1,7 +1,7 @@
 """``[export] skeleton = "source"``: transitions written on the character's own skeleton.
 
-Real runs (12 samples, in this process) of RobotExpressive's own states (Idle -> Sitting,
-Idle -> Running) and of the CMU walk (0.5 s -> 2.0 s), exported on the rig and on the source;
+Real runs (12 samples, in this process) of RobotExpressive's own states (Idle, Sitting,
+Running, Walking; the transitions Idle -> Sitting and Idle -> Running) and of the CMU walk (0.5 s -> 2.0 s), exported on the rig and on the source;
 the files are read back with this project's importers, the Khronos validator, three.js and
 ``bvhio``."""
 
@@ -42,6 +42,9 @@ clip = "{ROBOT}#Sitting"
 [states.run]
 clip = "{ROBOT}#Running"
 at = 0.3
+[states.walk]
+clip = "{ROBOT}#Walking"
+at = 0.2
 [[transitions]]
 from = "idle"
 to = "sit"
@@ -169,7 +172,8 @@ def test_robot_library_carries_the_robot(robot_run, validator, three_loader):
     (lib, single, _) = three_loader(files)
     assert lib["skinned_meshes"] == 4 and {"Torso_1", "Palm2L", "Middle2L"} <= set(lib["bones"])
     names = [a["name"] for a in lib["animations"]]
-    assert names == ["state:idle", "state:sit", "state:run", "idle->sit", "idle->run"]
+    assert names == ["state:idle", "state:sit", "state:run", "state:walk", "idle->sit",
+                     "idle->run"]
     assert all(a["unbound"] == 0 and a["valid"] for a in lib["animations"] + single["animations"])
     graph = json.loads((clips / "graph.json").read_text())
     assert graph["skeleton"] == {"kind": "source", "file": "RobotExpressive.glb"}
