@@ -147,3 +147,67 @@ Frame Time: 0.0333333
     with pytest.raises(BoneMapError, match=r"the hierarchy: found 0 pair\(s\) of limbs") as info:
         _load(tmp_path, text)
     assert info.value.field == "bone_map"
+
+
+
+def _studio_rig():
+    """The rig's rest skeleton grown into a studio rig (the names only for reading the test): a
+    ground root and IK bones above the pelvis, three spine joints, neck, head with a head-top
+    end and eyes, clavicles, twist bones, thigh and shin segments inside the chain, toes, and
+    three three-joint fingers per hand. Returns (names, parents, rest positions (N, 3))."""
+    from pipeline.clips.retarget import rig_skeleton
+
+    sk = rig_skeleton("humanoid30")
+    P = {n: sk.rest_pos[i] for i, n in enumerate(sk.names)}
+    names, parents, pos = [], [], []
+
+    def add(name, parent, p):
+        names.append(name)
+        parents.append(parent)
+        pos.append(np.asarray(p, float))
+        return len(names) - 1
+
+    root = add("root", -1, [0, 0, 0])
+    hips = add("pelvis", root, P["Hips"])
+    ik = add("ik_foot_root", root, [0, 0, 0])
+    add("ik_foot_l", ik, [0, 0.1, 0])
+    add("ik_foot_r", ik, [0, -0.1, 0])
+    s1 = add("spine_01", hips, P["Spine"])
+    s2 = add("spine_02", s1, P["Spine"] + [0, 0, 0.15])
+    chest = add("spine_03", s2, P["Spine"] + [0, 0, 0.3])
+    neck = add("neck_01", chest, P["Head"] - [0, 0, 0.08])
+    head = add("head", neck, P["Head"])
+    add("head_end", head, P["Head"] + [0, 0, 0.2])
+    for side, y in (("l", 0.03), ("r", -0.03)):
+        add(f"eye_{side}", head, P["Head"] + [0.1, y, 0.1])
+    for side, s in (("Left", "l"), ("Right", "r")):
+        sg = 1 if side == "Left" else -1
+        ua_p, fa_p, hd_p = (P[f"{side}{b}"] for b in ("UpperArm", "LowerArm", "Hand"))
+        cl = add(f"clavicle_{s}", chest, P["Spine"] + [0, sg * 0.05, 0.33])
+        ua = add(f"upperarm_{s}", cl, ua_p)
+        add(f"upperarm_twist_{s}", ua, (ua_p + fa_p) / 2)
+        fa = add(f"lowerarm_{s}", ua, fa_p)
+        add(f"lowerarm_twist_{s}", fa, (fa_p + hd_p) / 2)
+        hd = add(f"hand_{s}", fa, hd_p)
+        for k, dz in enumerate((-0.02, 0.0, 0.02)):
+            j = hd
+            for n, dy in enumerate((0.08, 0.12, 0.15), 1):
+                j = add(f"finger{k}{n}_{s}", j, hd_p + [0, sg * dy, dz])
+        th_p, sh_p, ft_p = (P[f"{side}{b}"] for b in ("UpperLeg", "LowerLeg", "Foot"))
+        th = add(f"thigh_{s}", hips, th_p)
+        seg = add(f"thigh_seg_{s}", th, (th_p + sh_p) / 2)
+        sh = add(f"calf_{s}", seg, sh_p)
+        seg = add(f"calf_seg_{s}", sh, (sh_p + ft_p) / 2)
+        ft = add(f"foot_{s}", seg, ft_p)
+        add(f"ball_{s}", ft, ft_p + [0.15, 0, -0.05])
+    return names, parents, np.array(pos)
+
+
+def test_topology_finds_the_limbs_among_a_studio_rigs_extra_bones():
+    from pipeline.clips.topology_map import guess_humanoid
+
+    names, parents, pos = _studio_rig()
+    guess = guess_humanoid([f"j{i}" for i in range(len(names))], parents, pos)
+    found = {bone: names[int(j[1:])] for bone, j in guess.rig_to_source.items()}
+    assert found == {**UNREAL, "Spine": "spine_03", "Head": "head"}
+    assert not guess.problems
