@@ -51,7 +51,8 @@ RUNS_SCHEMA = pa.schema(
     + [("best_i_max", _I), ("best_t_max", _F), ("best_index", _I), ("best_path", _S),
        ("checkpoint_path", _S), ("started_at", pa.timestamp("us", tz="UTC")),
        ("finished_at", pa.timestamp("us", tz="UTC")), ("wall_s", _F), ("cpu_s", _F),
-       ("eval_cpu_s", _F), ("evals_per_s", _F), ("worker", _S), ("cluster_cpus", _I),
+       ("eval_cpu_s", _F), ("evals_per_s", _F), ("worker", _S), ("attempt", _I),
+       ("cluster_cpus", _I),
        ("package_version", _S), ("mujoco_version", _S), ("ray_version", _S),
        ("warm_from", _S)]
     + [(f"{kind}_{what}", pa.int64()) for kind in ("curves", "best", "checkpoint")
@@ -62,11 +63,12 @@ DIGEST_COLUMNS = tuple(f"{kind}_{what}" for kind in ("curves", "best", "checkpoi
                        for what in ("bytes", "crc32"))
 # Columns that differ between otherwise identical runs (excluded when comparing stores).
 WALL_COLUMNS = ("started_at", "finished_at", "wall_s", "cpu_s", "eval_cpu_s", "evals_per_s",
-                "worker", "cluster_cpus", "wall_time") + DIGEST_COLUMNS
+                "worker", "attempt", "cluster_cpus", "wall_time") + DIGEST_COLUMNS
 RUNS_FLUSH_S = 2.0  # deferred rows reach runs.parquet at most this late (s)
 
 STORE_ENTRIES = ("curves", "state", "best", "clips", "report", "runs.parquet",
-                 "manifest.resolved.toml", "versions.json", "retired.parquet", "library.json")
+                 "manifest.resolved.toml", "versions.json", "retired.parquet", "library.json",
+                 "cluster.json")
 
 
 # ---------------------------------------------------------------------------- writer

@@ -32,6 +32,8 @@ class Health:
     workers: list[str]
     cluster_cpus: int
     versions: list[tuple[str, str]] = field(default_factory=list)
+    runs_rerun: int = 0  # runs Ray ran again after their worker or node was lost (attempt > 0)
+    nodes_lost: list[str] = field(default_factory=list)  # cluster.json, every session
 
 
 def health_of(data: RunData) -> Health:
@@ -53,7 +55,21 @@ def health_of(data: RunData) -> Health:
         evals_per_s=evals / span if span > 0 else math.nan,
         workers=sorted(w for w in r["worker"].dropna().unique() if w),
         cluster_cpus=int(cpus.max()) if len(cpus) else 0,
-        versions=_versions(data))
+        versions=_versions(data),
+        runs_rerun=int((r["attempt"].fillna(0) > 0).sum()) if "attempt" in r else 0,
+        nodes_lost=_nodes_lost(data))
+
+
+def _nodes_lost(data: RunData) -> list[str]:
+    """Addresses of the cluster nodes lost while the runs ran (``cluster.json``, written by
+    the driver when nodes came or went), in the order they were lost."""
+    import json
+
+    try:
+        sessions = json.loads((data.root / "cluster.json").read_text()).get("sessions", [])
+        return [str(ip) for s in sessions for ip in s.get("nodes_lost", [])]
+    except (OSError, ValueError, AttributeError, TypeError):
+        return []
 
 
 def _span_s(r: pd.DataFrame) -> float:

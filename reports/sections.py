@@ -285,7 +285,8 @@ def health_section(h: Health, manifest_text: str, renderer: str) -> str:
              (format_duration(h.span_s), "wall time (first start → last finish)", False),
              (format_duration(h.run_s), "run time, summed", False),
              (num(h.evals_per_s, "{:.1f}"), "evaluations/s overall", False),
-             (f"{len(h.workers)} / {h.cluster_cpus}", "worker processes / cluster CPUs", False)]
+             (f"{len(h.workers)} / {h.cluster_cpus}", "worker processes / cluster CPUs", False),
+             (str(h.runs_rerun), "runs re-run (a worker or node was lost)", h.runs_rerun > 0)]
     out = ['<div class="light">' + cards(items) + "</div>", "<h4>Runs by status</h4>",
            table(["status", "reason", "runs"],
                  [[esc(s), esc(r) or '<span class="muted">–</span>', str(n)]
@@ -295,6 +296,11 @@ def health_section(h: Health, manifest_text: str, renderer: str) -> str:
                 table(["status", "samples"], [[esc(k), f"{v:,}"] for k, v in
                                               sorted(h.discarded.items())], numeric=(1,))]
     out.append(_failed_runs(h))
+    if h.nodes_lost:
+        out.append(f'<h4>Cluster</h4><p class="lost-nodes">{len(h.nodes_lost)} node(s) lost '
+                   f'while the runs ran: {esc(", ".join(h.nodes_lost))}. Ray ran their runs '
+                   f'again on the other nodes ({h.runs_rerun} run(s) re-run); the results do '
+                   'not depend on where a run ran.</p>')
     workers = ", ".join(esc(w) for w in h.workers) or "none recorded"
     out += [f'<h4>Workers</h4><p class="muted">{workers}</p>', "<h4>Versions</h4>",
             table(["", "version"], [[esc(k), esc(v)] for k, v in h.versions],

@@ -84,8 +84,12 @@ class ProgressView:
 
         if p.last and (self.verbose or ": failed:" in p.last or ": no transition:" in p.last):
             self.console.print(p.last, markup=False, highlight=False)
+        if p.event:  # the cluster changed: a node lost or joined
+            self.console.print(p.event, markup=False, highlight=False)
         rate, eta = f"{p.evals_per_s:.1f}", format_duration(p.eta_s)
         evals = f"{p.evals_done:,}/{p.evals_total:,} evals"
+        if p.nodes_lost or p.runs_rerun:
+            evals += f" ({p.nodes_lost} node(s) lost, {p.runs_rerun} run(s) re-run)"
         if self._bar is not None:
             if self._task is None:  # created on the first snapshot: elapsed excludes Ray start
                 self._task = self._bar.add_task("runs", total=p.runs_total)
@@ -105,6 +109,11 @@ class ProgressView:
             f"{summary.runs_done} run(s) finished, {summary.runs_failed} failed, "
             f"{summary.runs_skipped} already done; {summary.evaluations:,} evaluations in "
             f"{format_duration(summary.wall_s)} ({rate:.1f}/s) -> {out}", highlight=False)
+        if summary.nodes_lost or summary.runs_rerun:
+            lost = ", ".join(summary.nodes_lost) or "none"
+            self.console.print(f"cluster: {len(summary.nodes_lost)} node(s) lost ({lost}), "
+                               f"{summary.runs_rerun} run(s) re-run on the others",
+                               markup=False, highlight=False)
         for run_id, transition, reason in summary.failures[:20]:
             self.console.print(f"  failed {transition} {run_id}: {reason}", markup=False,
                                highlight=False)

@@ -15,9 +15,11 @@ import time
 from dataclasses import dataclass, field
 
 import ray
+from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
 from pipeline.jobs import Chain, RunJob
 from pipeline.motion.run_status import COMPLETED, RUN_NO_TRANSITION
+from pipeline.runner.nodes import NodeWatch, record_session
 from pipeline.runner.plan import WorkItem, plan
 from pipeline.runner.progress import ProgressFn, ProgressTracker
 from pipeline.runner.records import curve_columns, failed_outcome, run_row
@@ -49,6 +51,9 @@ class RunSummary:
     spans: list[tuple[float, float]] = field(default_factory=list)
     cluster_cpus: int = 0
     max_in_flight: int = 0
+    nodes_lost: list[str] = field(default_factory=list)  # addresses of nodes lost meanwhile
+    nodes_joined: list[str] = field(default_factory=list)
+    runs_rerun: int = 0  # runs Ray ran again after their worker or node was lost
 
 
 class _Submitted:
@@ -88,7 +93,9 @@ class _BoardReader:
     ready. ``in_flight(running)`` sums the latest counts of the runs still running."""
 
     def __init__(self):
-        self.board = ProgressBoard.remote()
+        # on the driver's own node: a worker node lost must not take the board with it
+        here = NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=True)
+        self.board = ProgressBoard.options(scheduling_strategy=here).remote()
         self._ref, self._latest = None, {}
 
     def in_flight(self, running: set[str]) -> int:
@@ -166,11 +173,13 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
     shipment = ray.put(collect(it.job for it in items)) if items else None
     sub = _Submitter(items, cluster_cpus, factory, reader and reader.board, shipment)
 
-    def report(last: str = "") -> None:
+    watch = NodeWatch()
+
+    def report(last: str = "", event: str = "") -> None:
         if progress_fn is not None:
             running = {s.item.job.run_id for s in sub.pending.values()}
             progress_fn(tracker.snapshot(last, in_flight=reader.in_flight(running)
-                                         if reader else 0))
+                                         if reader else 0, event=event))
 
     failing = False
     try:
@@ -186,7 +195,12 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
                         keep_checkpoints=keep_checkpoints)
                 _count(summary, tracker, job, out)
                 report(_describe(job, out))
-            if not ready:
+            change = watch.poll()
+            if change is not None:  # the scheduler fills the CPUs the cluster has now
+                sub.scheduler.cpus = max(change.cpus, 1)
+                tracker.nodes_lost += len(change.lost)
+                report(event=change.describe())
+            elif not ready:
                 report()
     except KeyboardInterrupt:
         summary.interrupted = True
@@ -196,7 +210,8 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
         _cancel(sub.pending)
         raise
     finally:
-        _close(store, reader, failing)
+        summary.nodes_lost, summary.nodes_joined = list(watch.lost), list(watch.joined)
+        _close(store, reader, failing, summary)
     summary.wall_s = time.perf_counter() - t0
     summary.cluster_cpus = cluster_cpus
     summary.max_in_flight = sub.scheduler.stats().max_in_flight
@@ -208,6 +223,8 @@ def _count(summary: RunSummary, tracker: ProgressTracker, job: RunJob, out: RunO
     summary.runs_done += 1
     summary.runs_failed += int(failed)
     summary.evaluations += out.evaluations
+    summary.runs_rerun += int(out.attempt > 0)
+    tracker.runs_rerun += int(out.attempt > 0)
     if out.started_at and out.finished_at:
         summary.spans.append((out.started_at, out.finished_at))
     if failed:
@@ -217,12 +234,17 @@ def _count(summary: RunSummary, tracker: ProgressTracker, job: RunJob, out: RunO
     tracker.finished(job.settings.samples, out.evaluations, failed)
 
 
-def _close(store: RunStore, reader: "_BoardReader | None", failing: bool) -> None:
-    """Write the deferred rows and drop the board. When the run is already failing (e.g. the
+def _close(store: RunStore, reader: "_BoardReader | None", failing: bool,
+           summary: RunSummary) -> None:
+    """Write the deferred rows (and, when nodes came or went or runs ran again, the session's
+    entry in ``cluster.json``) and drop the board. When the run is already failing (e.g. the
     disk is full), a failing flush must not hide the first error: those rows' runs are
     simply run again on resume."""
     try:
         store.flush()
+        if summary.nodes_lost or summary.nodes_joined or summary.runs_rerun:
+            record_session(store.root, nodes_lost=summary.nodes_lost,
+                           nodes_joined=summary.nodes_joined, runs_rerun=summary.runs_rerun)
     except OSError:
         if not failing:
             raise

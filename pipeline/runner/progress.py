@@ -25,6 +25,9 @@ class Progress:
     evals_per_s: float
     eta_s: float
     last: str = ""
+    nodes_lost: int = 0  # cluster nodes lost during this session
+    runs_rerun: int = 0  # runs Ray ran again after their worker or node was lost
+    event: str = ""  # a change of the cluster ("node 10.0.0.7 lost: ..."), "" otherwise
 
 
 ProgressFn = Callable[[Progress], None]
@@ -37,6 +40,7 @@ class ProgressTracker:
                  evals_done: int = 0):
         self.runs_total, self.evals_total = runs_total, evals_total
         self.runs_done, self.evals_done, self.runs_failed = runs_done, evals_done, 0
+        self.nodes_lost = self.runs_rerun = 0
         self._session_evals = 0
         self._t0 = time.perf_counter()
 
@@ -47,7 +51,7 @@ class ProgressTracker:
         self.evals_done += planned
         self._session_evals += evaluations
 
-    def snapshot(self, last: str = "", *, in_flight: int = 0) -> Progress:
+    def snapshot(self, last: str = "", *, in_flight: int = 0, event: str = "") -> Progress:
         """``in_flight``: evaluations made so far by the runs still running (counted as done
         here, so the numbers move within long runs)."""
         elapsed = time.perf_counter() - self._t0
@@ -55,4 +59,5 @@ class ProgressTracker:
         left = max(self.evals_total - self.evals_done - in_flight, 0)
         eta = left / rate if rate > 0 else (0.0 if left == 0 else math.inf)
         return Progress(self.runs_done, self.runs_failed, self.runs_total,
-                        self.evals_done + in_flight, self.evals_total, elapsed, rate, eta, last)
+                        self.evals_done + in_flight, self.evals_total, elapsed, rate, eta, last,
+                        self.nodes_lost, self.runs_rerun, event)

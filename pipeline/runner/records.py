@@ -72,7 +72,7 @@ def run_row(job: RunJob, out: RunOutcome, *, best_path: str, checkpoint_path: st
         "started_at": _utc(out.started_at), "finished_at": _utc(out.finished_at),
         "wall_s": out.wall_s, "cpu_s": out.cpu_s, "eval_cpu_s": out.eval_cpu_s,
         "evals_per_s": out.evaluations / out.wall_s if out.wall_s > 0 else math.nan,
-        "worker": out.worker, "cluster_cpus": cluster_cpus,
+        "worker": out.worker, "attempt": out.attempt, "cluster_cpus": cluster_cpus,
         "package_version": out.versions.get("package", ""),
         "mujoco_version": out.versions.get("mujoco", ""),
         "ray_version": out.versions.get("ray", ""),

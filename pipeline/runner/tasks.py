@@ -16,7 +16,20 @@ def execute_run_task(job, prev_state, factory: str = DEFAULT_FACTORY, board=None
     installed first, so the node reads none of the manifest's files."""
     shipped.install(shipment)
     tell = None if board is None else (lambda done: board.tell.remote(job.run_id, done))
-    return execute_run(job, prev_state, factory, progress_fn=tell)
+    out, state = execute_run(job, prev_state, factory, progress_fn=tell)
+    out.attempt = _attempt()
+    return out, state
+
+
+def _attempt() -> int:
+    """This task's attempt number (0 the first time; Ray counts a retry after a lost worker or
+    node, and a re-run that rebuilds a lost result). Read from Ray's core worker: a Ray without
+    that call reports 0."""
+    try:
+        return int(ray._private.worker.global_worker.core_worker
+                   .get_current_task_attempt_number())
+    except Exception:
+        return 0
 
 
 # A dead worker is retried (runs are deterministic, so a retry returns the same rows); a run's

@@ -56,6 +56,7 @@ class RunOutcome:
     eval_cpu_s: float = 0.0
     worker: str = ""
     versions: dict[str, str] = field(default_factory=dict)
+    attempt: int = 0  # Ray's attempt number: > 0 when the run ran again (worker or node lost)
 
 
 def problem_for(spec, factory: str = DEFAULT_FACTORY):
