@@ -55,6 +55,13 @@ class ClusterError(PipelineError, ConnectionError):
     """A Ray cluster could not be reached or started."""
 
 
+class ClusterLostError(ClusterError):
+    """The Ray cluster went away mid-run (its head, the GCS, stopped answering): the machine's
+    fault, not the input's. Every finished run is on disk; the same command resumes."""
+
+    exit_code = 1
+
+
 class StoreError(PipelineError, FileExistsError):
     """A run directory holds another manifest's run, or is otherwise unusable."""
 

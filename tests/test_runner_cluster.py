@@ -93,3 +93,18 @@ def test_cluster_run_matches_in_process(cluster, tiny_manifest, in_process_curve
     assert (runs["cluster_cpus"] == 2).all()
     assert len(load_curves(out)) == 96
     curves_match(out, in_process_curves)
+
+
+def test_ray_address_joins_the_cluster_as_ray_s_tools_do(cluster, tiny_manifest, curves_match,
+                                                          in_process_curves, tmp_path,
+                                                          monkeypatch, capsys):
+    """No --address: RAY_ADDRESS names the cluster (as `ray job submit` sets it for its
+    entrypoint); ``--address auto`` finds it the same way."""
+    monkeypatch.setenv("RAY_ADDRESS", cluster)
+    for args in ([], ["--address", "auto"]):
+        out = tmp_path / f"run{len(args)}"
+        assert main(["run", str(tiny_manifest), "--out", str(out), "--no-export",
+                     "--no-report", "--no-estimate", *args]) == 0
+        said = capsys.readouterr().out
+        assert f"joined the Ray cluster at {cluster}" in said and "2 CPUs on 1 node(s)" in said
+        curves_match(out, in_process_curves)

@@ -34,7 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="CPUs of the embedded local Ray (default: all cores)")
     parser.add_argument("--address", default=None, metavar="ADDR",
-                        help="join an existing Ray cluster (HOST:PORT from `ray start --head`)")
+                        help="join an existing Ray cluster: HOST:PORT from `ray start --head`, "
+                             "or auto (the cluster `ray start` started on this machine); "
+                             "default: RAY_ADDRESS when set (as `ray job submit` sets it), "
+                             "else an embedded Ray on this machine")
     add_scale_arguments(parser)
     parser.add_argument("--force", action="store_true",
                         help="discard the run directory's runs and start over (without it, a "

@@ -97,7 +97,7 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
         warm = load_warm_states(out_dir, delta)
         if plan_fn is not None:
             plan_fn(delta)
-        with ray_session(address, workers) as cpus:
+        with ray_session(address, workers, notify=notify) as cpus:
             from pipeline.runner.driver import run_chains
 
             store.prepare(fp, resolved_text(manifest, fp),

@@ -10,8 +10,15 @@ node on 127.0.0.1; we switch it on for the embedded session only (the environmen
 Ray's child processes, the constant for this process) and restore both afterwards. With it every
 Ray socket listens on 127.0.0.1 (checked with ``ss -ltn``).
 
+Which cluster, as Ray's own tools choose it (``resolve_address``): ``--address HOST:PORT`` when
+given; else ``RAY_ADDRESS`` when set (``ray job submit`` sets it for its entrypoint); ``auto``
+is the cluster ``ray start`` last started on this machine (Ray's own lookup: ``RAY_ADDRESS``,
+then Ray's address file); ``local`` or nothing is the embedded session. A ``ray start``
+cluster that merely runs on this machine is never joined unasked.
+
 With an address, the GCS port is probed first so an unreachable cluster fails within seconds
-with a ``ClusterError`` instead of hanging in ``ray.init``.
+with a ``ClusterError`` instead of hanging in ``ray.init``; a cluster of another Ray version
+is refused with one line naming both versions (``check_versions``).
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
-from typing import Iterator
+from typing import Callable, Iterator
 
 from pipeline.errors import ClusterError
 
@@ -27,16 +34,47 @@ PROBE_TIMEOUT_S = 3.0
 DEFAULT_TEMP_DIR = "/tmp/ray"
 
 
-def parse_address(address: str) -> tuple[str, int] | None:
+def parse_address(address: str, origin: str = "--address") -> tuple[str, int] | None:
     """(host, port) of ``host:port`` or ``ray://host:port``; None for ``auto``/``local``."""
     if address in ("auto", "local"):
         return None
     hostport = address.split("://", 1)[-1].rstrip("/")
     host, sep, port = hostport.rpartition(":")
     if not sep or not host or not port.isdigit():
-        raise ClusterError(f"--address {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379), "
+        raise ClusterError(f"{origin} {address!r}: expected HOST:PORT (e.g. 127.0.0.1:6379), "
                            "ray://HOST:PORT or auto")
     return host.strip("[]"), int(port)
+
+
+ADDRESS_ENV = "RAY_ADDRESS"
+
+
+def resolve_address(address: str | None) -> tuple[str | None, str]:
+    """(the cluster address to join or None for the embedded session, where it came from:
+    ``--address``, ``RAY_ADDRESS`` or "" for none)."""
+    origin = "--address"
+    if not address:
+        address, origin = os.environ.get(ADDRESS_ENV) or None, ADDRESS_ENV
+    if not address or address == "local":
+        return None, ""
+    if address == "auto":
+        try:  # as written (Ray's canonical form would map 127.0.0.1 to a routable address)
+            from ray._private.services import get_ray_address_from_environment
+
+            found = get_ray_address_from_environment("auto", None)
+            if found and found != "auto":
+                parse_address(found, f"{origin} auto")
+                return found, origin
+            raise ConnectionError("Could not find any running Ray instance.")
+        except ClusterError:
+            raise
+        except Exception as exc:  # ConnectionError: none found
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ClusterError(f"{origin} auto: no single running Ray cluster found on this "
+                               f"machine ({first[:200]}); start one with `ray start --head` "
+                               "or give HOST:PORT") from None
+    parse_address(address, origin)
+    return address, origin
 
 
 def is_loopback(address: str) -> bool:
@@ -47,7 +85,7 @@ def is_loopback(address: str) -> bool:
                                    or target[0].startswith("127."))
 
 
-def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
+def probe(address: str, timeout: float = PROBE_TIMEOUT_S, *, origin: str = "") -> None:
     """Raise ClusterError unless a TCP connection to the address's port opens in ``timeout``."""
     target = parse_address(address)
     if target is None:
@@ -56,8 +94,10 @@ def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
         with socket.create_connection(target, timeout=timeout):
             pass
     except OSError as exc:
-        raise ClusterError(f"cannot reach a Ray cluster at {address}: {exc.strerror or exc} "
-                           f"(is `ray start --head` running there?)") from None
+        where = f" ({origin})" if origin and origin != "--address" else ""
+        raise ClusterError(f"cannot reach a Ray cluster at {address}{where}: "
+                           f"{exc.strerror or exc} (is `ray start --head` running there?)"
+                           ) from None
 
 
 def _temp_dir() -> str:
@@ -102,14 +142,19 @@ def _loopback_only() -> Iterator[None]:
             os.environ[LOCAL_ONLY_ENV] = old_env
 
 
-def _init(address: str | None, workers: int | None) -> None:
+def _init(address: str | None, workers: int | None, origin: str = "") -> None:
     import ray
 
     common = {"log_to_driver": False, "configure_logging": False}
     try:
         if address:
-            probe(address)
+            probe(address, origin=origin)
             ray.init(address=address, **common)
+            try:
+                check_nodes()
+            except BaseException:
+                ray.shutdown()
+                raise
         else:
             # address="local": always a new instance; without it ray.init joins any cluster
             # a `ray start` on this machine announced (another user's, or a test's)
@@ -121,7 +166,9 @@ def _init(address: str | None, workers: int | None) -> None:
     except ClusterError:
         raise
     except Exception as exc:  # Ray raises ConnectionError, RuntimeError, ValueError ...
-        raise ClusterError(f"cannot start or join Ray ({address or 'embedded'}): {exc}") from None
+        text = " ".join(str(exc).split())[:400] or type(exc).__name__
+        raise ClusterError(f"cannot start or join Ray ({address or 'embedded'}): {text}"
+                           ) from None
 
 
 def _stop_log_monitor() -> None:
@@ -139,9 +186,11 @@ def _stop_log_monitor() -> None:
 
 
 @contextlib.contextmanager
-def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[int]:
+def ray_session(address: str | None = None, workers: int | None = None, *,
+                notify: Callable[[str], None] | None = None) -> Iterator[int]:
     """Initialise Ray (unless it already is) and yield the cluster's CPU count.
 
+    ``address``: see ``resolve_address``; ``notify`` hears which cluster was joined.
     Shuts Ray down on exit only if this call started it.
     """
     import ray
@@ -149,9 +198,68 @@ def ray_session(address: str | None = None, workers: int | None = None) -> Itera
     if ray.is_initialized():
         yield int(ray.cluster_resources().get("CPU", 0))
         return
+    address, origin = resolve_address(address)
     with contextlib.ExitStack() as stack:
         if not address or is_loopback(address):
             stack.enter_context(_loopback_only())
-        _init(address, workers)
+        _init(address, workers, origin)
         stack.callback(ray.shutdown)
-        yield int(ray.cluster_resources().get("CPU", 0))
+        cpus = int(ray.cluster_resources().get("CPU", 0))
+        if address and notify is not None:
+            nodes = sum(1 for n in ray.nodes() if n.get("Alive"))
+            notify(f"joined the Ray cluster at {address} ({origin}): {cpus} CPUs on {nodes} "
+                   "node(s), every node with this driver's package, MuJoCo and Ray versions")
+        yield cpus
+
+
+NODE_CHECK_TIMEOUT_S = 60.0
+
+
+def node_versions() -> dict[str, str]:
+    """This process's package, MuJoCo and Ray versions ("" for what it cannot import)."""
+    import importlib
+
+    import pipeline
+
+    out = {"package": pipeline.__version__}
+    for mod in ("mujoco", "ray"):
+        try:
+            out[mod] = importlib.import_module(mod).__version__
+        except Exception:  # not installed, or broken: "" (the check names it)
+            out[mod] = ""
+    return out
+
+
+def version_mismatch(driver: dict[str, str], nodes: dict[str, dict[str, str]]) -> str:
+    """One line naming the first node whose versions differ from the driver's ('' if none)."""
+    for ip, seen in sorted(nodes.items()):
+        for name in ("package", "mujoco", "ray"):
+            if seen.get(name) != driver.get(name):
+                has = f"{name} {seen.get(name)}" if seen.get(name) else f"no {name}"
+                return (f"node {ip} has {has}, this driver {name} {driver.get(name)}: every "
+                        "node needs the same package, MuJoCo and Ray versions")
+    return ""
+
+
+def check_nodes(timeout: float = NODE_CHECK_TIMEOUT_S) -> None:
+    """Raise ClusterError unless every alive node of the joined cluster imports the package
+    and has the driver's package, MuJoCo and Ray versions (one CPU-less task per node)."""
+    import ray
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    probe_task = ray.remote(num_cpus=0, max_retries=0)(node_versions)
+    nodes = {n["NodeID"]: n["NodeManagerAddress"] for n in ray.nodes() if n.get("Alive")}
+    refs = {ip: probe_task.options(scheduling_strategy=NodeAffinitySchedulingStrategy(
+        node, soft=False)).remote() for node, ip in nodes.items()}
+    seen = {}
+    for ip, ref in refs.items():
+        try:
+            seen[ip] = ray.get(ref, timeout=timeout)
+        except ray.exceptions.GetTimeoutError:
+            raise ClusterError(f"node {ip} did not answer within {timeout:.0f} s") from None
+        except ray.exceptions.RayError as exc:
+            first = " ".join(str(exc).split())[:300]
+            raise ClusterError(f"node {ip} cannot run the package: {first}") from None
+    problem = version_mismatch(node_versions(), seen)
+    if problem:
+        raise ClusterError(problem)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import ray
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
+from pipeline.errors import ClusterLostError
 from pipeline.jobs import Chain, RunJob
 from pipeline.motion.run_status import COMPLETED, RUN_NO_TRANSITION
 from pipeline.runner.nodes import NodeWatch, record_session
@@ -205,6 +206,9 @@ def run_chains(chains: list[Chain], store: RunStore, *, cluster_cpus: int,
     except KeyboardInterrupt:
         summary.interrupted = True
         _cancel(sub.pending)
+    except ClusterLostError:  # nothing to cancel or release: the cluster is gone
+        failing, reader = True, None
+        raise
     except BaseException:  # a refused write (disk full ...): stop, keep what is complete
         failing = True
         _cancel(sub.pending)

@@ -10,12 +10,16 @@ out; the driver reports it (progress line, run summary, ``cluster.json`` for the
 
 from __future__ import annotations
 
+import socket
 import time
 from dataclasses import dataclass, field
 
 import ray
 
+from pipeline.errors import ClusterLostError
+
 WATCH_S = 2.0
+HEAD_TIMEOUT_S = 3.0  # s: a head that does not accept a connection in this time is lost
 
 
 @dataclass(frozen=True)
@@ -40,15 +44,22 @@ class NodeWatch:
     joined: list[str] = field(default_factory=list)
     _next: float = 0.0
 
+    gcs: tuple[str, int] | None = None  # the head's GCS (host, port)
+
     def __post_init__(self) -> None:
         self.alive = {k: ip for k, (ip, _) in _alive_nodes().items()}
         self._next = time.monotonic() + self.every_s
+        host, _, port = str(ray.get_runtime_context().gcs_address).rpartition(":")
+        self.gcs = (host, int(port)) if port.isdigit() else None
 
     def poll(self, *, force: bool = False) -> NodeChange | None:
-        """What changed since the last poll (None when nothing did, or it is not yet time)."""
+        """What changed since the last poll (None when nothing did, or it is not yet time).
+        Raises ClusterLostError when the head's GCS no longer accepts connections (Ray itself
+        would end this process after a minute of trying)."""
         if not force and time.monotonic() < self._next:
             return None
         self._next = time.monotonic() + self.every_s
+        self._check_head()
         nodes = _alive_nodes()
         lost = tuple(ip for k, ip in self.alive.items() if k not in nodes)
         joined = tuple(ip for k, (ip, _) in nodes.items() if k not in self.alive)
@@ -58,6 +69,18 @@ class NodeWatch:
         self.lost += lost
         self.joined += joined
         return NodeChange(lost, joined, int(sum(c for _, c in nodes.values())))
+
+
+    def _check_head(self) -> None:
+        if self.gcs is None:
+            return
+        try:
+            socket.create_connection(self.gcs, timeout=HEAD_TIMEOUT_S).close()
+        except OSError as exc:
+            raise ClusterLostError(
+                f"lost the Ray cluster: its head (GCS at {self.gcs[0]}:{self.gcs[1]}) does not "
+                f"answer ({exc.strerror or exc}); every finished run is on disk: run the same "
+                "command against a running cluster to resume") from None
 
 
 def _alive_nodes() -> dict[str, tuple[str, float]]:
