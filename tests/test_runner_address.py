@@ -61,3 +61,29 @@ def test_a_node_of_other_versions_is_named(node, said):
 
 def test_nodes_of_the_driver_s_versions_pass():
     assert version_mismatch(DRIVER, {"10.0.0.1": dict(DRIVER), "10.0.0.2": dict(DRIVER)}) == ""
+
+
+@pytest.mark.slow  # starts a cluster: about half a minute
+def test_a_cluster_without_mujoco_is_refused_in_one_line_with_nothing_written(
+        tmp_path, tiny_manifest, capsys):
+    """A real ``ray start --head`` cluster whose processes import a MuJoCo that fails (a
+    broken ``mujoco`` package first on their PYTHONPATH)."""
+    import ray
+    from test_runner_headloss import start_head, stop_head
+
+    if ray.is_initialized():
+        pytest.skip("a Ray session is already open in this process")
+    broken = tmp_path / "broken" / "mujoco"
+    broken.mkdir(parents=True)
+    (broken / "__init__.py").write_text("raise ImportError('this node has no MuJoCo')\n")
+    address, proc, temp = start_head(PYTHONPATH=str(broken.parent))
+    out = tmp_path / "out"
+    try:
+        code = main(["run", str(tiny_manifest), "--out", str(out), "--address", address,
+                     "--no-estimate"])
+    finally:
+        stop_head(proc, temp)
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "node 127.0.0.1 has no mujoco, this driver mujoco" in err
+    assert not out.exists()

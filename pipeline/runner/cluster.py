@@ -258,8 +258,18 @@ def check_nodes(timeout: float = NODE_CHECK_TIMEOUT_S) -> None:
         except ray.exceptions.GetTimeoutError:
             raise ClusterError(f"node {ip} did not answer within {timeout:.0f} s") from None
         except ray.exceptions.RayError as exc:
-            first = " ".join(str(exc).split())[:300]
-            raise ClusterError(f"node {ip} cannot run the package: {first}") from None
+            raise ClusterError(f"node {ip} cannot run the package: {_cause(exc)}") from None
     problem = version_mismatch(node_versions(), seen)
     if problem:
         raise ClusterError(problem)
+
+
+def _cause(exc: Exception) -> str:
+    """The root of a Ray task error on one line, without Ray's terminal colours."""
+    import re
+
+    cause = getattr(exc, "cause", None) or exc
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(cause))
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    first = next((ln for ln in lines if "Error" in ln or "error" in ln), lines[0] if lines else "")
+    return f"{type(cause).__name__}: {first[:300]}" if first else type(cause).__name__

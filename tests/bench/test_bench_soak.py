@@ -1,0 +1,68 @@
+"""``bench soak``: the interruption plan, the store comparison, and (``--runslow``) a tiny graph
+interrupted once of each kind and resumed to the uninterrupted store."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from pipeline.bench.soak import KINDS, same_store, schedule
+from pipeline.cli import main
+
+GRAPH = """
+name = "soak"
+seed = 21
+[defaults]
+samples = 96
+random_samples = 8
+batch_size = 8
+control_points = 1
+[states.stand]
+clip = "stand"
+at = 1.0
+[states.crouch]
+clip = "crouch"
+[states.walk]
+clip = "walk"
+at = 0.8
+[[transitions]]
+pairs = "all"
+"""
+
+
+def test_the_plan_takes_every_kind_in_turn_at_moments_within_the_period():
+    plan = schedule(5, seed=3, period_s=8.0)
+    kinds = [k for k, _ in plan]
+    assert len(plan) == 5 and set(kinds[:3]) == set(KINDS) and set(kinds[3:]) < set(KINDS)
+    assert all(2.0 <= d <= 6.0 for _, d in plan)
+    assert schedule(5, seed=3, period_s=8.0) == plan != schedule(5, seed=4, period_s=8.0)
+
+
+def test_same_store_ignores_wall_clocks_and_sees_any_other_difference(build_run_dir,
+                                                                      tiny_manifest, tmp_path):
+    import pyarrow.parquet as pq
+
+    a = build_run_dir(tiny_manifest, tmp_path / "a")
+    b = build_run_dir(tiny_manifest, tmp_path / "b")  # other wall times, same results
+    assert same_store(a, b)
+    runs = pq.read_table(b / "runs.parquet").to_pandas()
+    runs.loc[0, "best_fitness"] += 1e-12
+    runs.to_parquet(b / "runs.parquet")
+    assert not same_store(a, b)
+    shutil.rmtree(b / "curves")
+    assert not same_store(a, b)
+
+
+@pytest.mark.slow  # five embedded Ray sessions one after the other: a few minutes
+def test_a_tiny_graph_survives_one_interruption_of_each_kind(tmp_path, capsys):
+    manifest = tmp_path / "soak.toml"
+    manifest.write_text(GRAPH)
+    code = main(["bench", "soak", "--manifest", str(manifest), "--scale", "1",
+                 "--interruptions", "3", "--seed", "1", "--out", str(tmp_path / "soak")])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0, result
+    assert result["interruptions"] == result["survived"] == 3
+    assert sorted(result["kinds"]) == sorted(KINDS)
+    assert result["identical"] and result["completed"] and result["runs"] == 6
