@@ -122,17 +122,36 @@ def _export_variant(run_dir: Path, folder: Path, transition: str, name: str, row
     x = np.load(run_dir / row["best_path"], allow_pickle=False)
     clip, clamped = clamp_to_limits(transition_clip(build_problem(spec), x, fps=fps,
                                                     name=f"{transition} {name}", end=end))
+    on_source = _on_source(run_dir, spec, clip, row)
+    encoded = {fmt: (on_source.encode("transition", fmt) if on_source and fmt in on_source.formats
+                     else _encode(clip, fmt, bvh_scale)) for fmt in formats}
     files: dict[str, Path] = {}
-    for fmt in formats:
+    for fmt, data in encoded.items():
         path = folder / f"{name}.{fmt}"
-        atomic_write_bytes(path, _encode(clip, fmt, bvh_scale))
+        atomic_write_bytes(path, data)
         files[f"variant.{fmt}"] = path
     meta = sidecar(row, spec, clip, files, clamped=clamped, preview={}, bvh_scale=bvh_scale)
+    if on_source:
+        meta["skeleton"] = on_source.describe()
     meta["variant"] = {"vary": row["vary"], "value": float(row["value"]), "label": name}
     files["variant.json"] = folder / f"{name}.json"
     atomic_write_bytes(files["variant.json"], (json.dumps(meta, indent=2) + "\n").encode())
     return ExportedVariant(transition, name, str(row["run_id"]), float(row["best_fitness"]),
                            files)
+
+
+def _on_source(run_dir: Path, spec, clip, row: dict):
+    """The variant on its character's skeleton when the run exports there (``on_source.py``),
+    else None."""
+    from pipeline.export.on_source import run_skeleton, source_encoder
+    from pipeline.export.preview import preview_clip
+    from pipeline.motion import build_problem
+
+    if run_skeleton(run_dir) != "source":
+        return None
+    preview, segments = preview_clip(build_problem(spec), clip)
+    return source_encoder(spec, clip, preview, segments,
+                          names=(str(row["source"]), str(row["target"])))
 
 
 def _remove_stale(folder: Path, written: set[Path]) -> None:

@@ -289,3 +289,28 @@ def test_clip_info_preview_of_the_cmu_walk_is_bvh_on_its_hierarchy(tmp_path, cap
     assert [j.name for j in read_bvh(source).joints] == [j.name for j in read_bvh(CMU).joints]
     np.testing.assert_allclose(load_bvh_clip(source).qpos[:, 7:],
                                load_bvh_clip(CMU).qpos[:, 7:], atol=1e-4)
+
+
+def test_variants_are_written_on_the_robot(tmp_path, build_run_dir, validator):
+    from pipeline.export.variants import export_variants
+
+    states = ROBOT_STATES.split("[[transitions]]")[0] + """[[transitions]]
+from = "idle"
+to = "sit"
+[[schedules]]
+name = "jerk"
+vary = "sigma.J"
+values = [300, 200]
+samplers = ["sequential"]
+"""
+    (tmp_path / "m.toml").write_text(MANIFEST.format(name="variants") + states)
+    run = build_run_dir(tmp_path / "m.toml", tmp_path / "run")
+    summary = export_variants(run)  # (12 samples: the second step finds no transition)
+    assert [v.name for v in summary.exported] == ["sigma.J=300"], summary.skipped
+    files = [v.files["variant.glb"] for v in summary.exported]
+    for path in files:
+        assert file_skeleton(path).names == file_skeleton(ROBOT).names
+        meta = json.loads(path.with_suffix(".json").read_text())
+        assert meta["skeleton"]["kind"] == "source"
+    for report in validator(files):
+        assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0
