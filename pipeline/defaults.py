@@ -96,7 +96,7 @@ class CaseDefaults:
 _STILL_SIGMAS = Sigmas(P=0.2, R=0.2, V=0.4, J=100.0, D=1.0, S=math.inf)
 DEFAULTS: dict[str, CaseDefaults] = {
     STILL: CaseDefaults(_STILL_SIGMAS, None, None),
-    OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
+    OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=math.inf, V=0.4, J=1000.0, D=1.0, S=0.3),
                                 BalanceGains(), CrossfadeGuess(), TrackedTail()),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
                               BalanceGains(), CrossfadeGuess()),

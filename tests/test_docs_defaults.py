@@ -33,12 +33,6 @@ def _no_slip(case) -> str:
     return "no foot-slip goal" if math.isinf(case.sigmas.S) else f"sigma_S {case.sigmas.S:g}"
 
 
-def _same_r() -> float | None:
-    """The root goal's sigma when it is the same in every case (the docs say so), else None."""
-    values = {d.sigmas.R for d in policy.DEFAULTS.values()}
-    return values.pop() if len(values) == 1 else None
-
-
 STATEMENTS = {
     "docs/manifest.md": [
         (r"\*moves\* faster than ([\d.]+) m/s when", (policy.MOVING_SPEED,)),
@@ -75,7 +69,8 @@ STATEMENTS = {
         (rf"a still one the thesis's method \(no layer, the thesis's guess, sigma_J = {NUM}, "
          rf"sigma_P = {NUM}, (no foot-slip goal)\)", (STILL.sigmas.J, STILL.sigmas.P,
                                                       _no_slip(STILL))),
-        (rf"The root goal sigma_R is {NUM} m in every case", (_same_r(),)),
+        (rf"root goal sigma_R is {NUM} m still and into motion, (off) out of motion",
+         (STILL.sigmas.R, policy.format_value("sigma.R", OUT.sigmas.R))),
         (rf"Defaults `step_d = {NUM} rad/m, step_v = {NUM} rad/\(m/s\), ankle_d = {NUM} rad/m, "
          rf"ankle_v = {NUM} rad/\(m/s\), torso = {NUM}, limit = {NUM} rad`",
          tuple(getattr(OUT.balance, n) for n in ("step_d", "step_v", "ankle_d", "ankle_v",
