@@ -109,11 +109,17 @@ def test_the_installed_package_reads_its_own_data(venv_python, empty):
     assert all(Path(line).is_relative_to(venv) for line in out), out
 
 
-def test_evaluate_from_an_empty_folder(venv_python, empty):
-    out = _run([str(venv_python), "-m", "pipeline", "evaluate", "--from", "stand", "--to",
-                "crouch"], cwd=empty).stdout
+def test_evaluate_from_an_empty_folder_prints_what_the_checkout_prints(venv_python, empty,
+                                                                      capsys):
+    from pipeline.cli import main
+
+    args = ["evaluate", "--from", "stand", "--to", "crouch"]
+    out = _run([str(venv_python), "-m", "pipeline", *args], cwd=empty).stdout
     assert "transition stand@1s -> crouch@0s on humanoid30" in out
-    assert "initial guess fitness f = 0.238950" in out  # README's numbers
+    assert "initial guess fitness f = " in out
+    capsys.readouterr()
+    assert main(args) == 0
+    assert out == capsys.readouterr().out  # the same rig, clips and numbers
 
 
 def test_the_packaged_quickstart_validates_and_a_tiny_run_exports(venv_python, empty):
