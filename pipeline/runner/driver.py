@@ -7,6 +7,10 @@ through the driver's hands except to be checkpointed. A freed worker gets its ne
 the driver writes the finished one. Only the driver writes files (``RunStore``), one finished
 run at a time. Ctrl-C (or a ``KeyboardInterrupt`` raised by the progress callback) cancels what
 is still pending and returns; every file already written is complete, so re-running resumes.
+The files the runs read travel with the tasks (``runner.shipping``), so no node needs them.
+Every tick the driver also looks at the cluster's nodes (``runner.nodes``): a lost node's runs
+are re-run by Ray and counted, a joined node's CPUs get work, and a lost head ends the run
+with a ``ClusterLostError`` (the directory stays resumable).
 """
 
 from __future__ import annotations
