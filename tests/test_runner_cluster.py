@@ -70,9 +70,9 @@ def cluster():
     temp_dir = f"/tmp/rpt{port}"
     env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}  # stay on loopback
     proc = subprocess.Popen(  # Ray's CLI on this interpreter (its workers run it too)
-        [sys.executable, "-m", "ray.scripts.scripts", "start", "--head", "--block", "--num-cpus", "2", "--node-ip-address",
-         "127.0.0.1", "--port", str(port), "--include-dashboard=false", "--disable-usage-stats",
-         "--temp-dir", temp_dir],
+        [sys.executable, "-m", "ray.scripts.scripts", "start", "--head", "--block",
+         "--num-cpus", "2", "--node-ip-address", "127.0.0.1", "--port", str(port),
+         "--include-dashboard=false", "--disable-usage-stats", "--temp-dir", temp_dir],
         env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_for_port(port, proc)
