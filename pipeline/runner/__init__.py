@@ -76,8 +76,9 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
 
     Raises StoreError (files that are not a run directory, another rig, an unreadable library
     file or warm-start state), LockedError (another driver is writing it) or ClusterError (Ray
-    unreachable) before writing anything, and MachineError when the machine refuses a write
-    (the directory stays resumable). Every kept run's files are verified first and a damaged
+    unreachable, a node of other versions) before writing anything, MachineError when the
+    machine refuses a write and ClusterLostError when the cluster's head goes away mid-run
+    (the directory stays resumable in both). Every kept run's files are verified first and a damaged
     run is run again. ``notify`` hears what was found and done on the way (a stale lock taken
     over, damaged files).
     """
