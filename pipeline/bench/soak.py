@@ -6,7 +6,8 @@ interruption through ``python -m pipeline run`` (the reference, and its wall tim
 again into a second directory while interrupting it ``--interruptions`` times (default 5) at
 random moments (``--seed``): SIGINT of the driver (Ctrl-C: it cancels its tasks and exits
 130), SIGKILL of the driver (its lock and Ray processes left behind) and SIGKILL of a Ray worker
-process running a run (Ray re-runs it; the driver goes on). The kinds take turns in a shuffled
+process running a run (Ray re-runs it; the driver goes on; when no run is running yet, the
+first one that starts). The kinds take turns in a shuffled
 order, each at a moment drawn uniformly from a quarter to three quarters of ``T`` divided by the
 interruptions. After a driver's interruption the same command is started again and resumes.
 An interruption counts as survived when the session after it starts and goes on (a resume that
@@ -39,6 +40,7 @@ KINDS = ("sigint-driver", "sigkill-driver", "sigkill-worker")
 WORKER_TITLE = b"ray::execute_run"  # the process title of a worker running a run's task
 SIGINT_GRACE_S = 60.0  # s a driver gets to exit after Ctrl-C before it is killed
 RESUMED_S = 2.0  # s after an interruption: a session still going then has resumed
+WORKER_WAIT_S = 120.0  # s to wait for a worker to kill while a session starts Ray
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -93,15 +95,19 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
-def _kill_a_worker(driver: subprocess.Popen) -> bool:
-    """SIGKILL one Ray worker process of ``driver`` that runs a run; False if none does."""
-    for pid in _descendants(driver.pid):
-        try:
-            if Path(f"/proc/{pid}/cmdline").read_bytes().startswith(WORKER_TITLE):
-                os.kill(pid, signal.SIGKILL)
-                return True
-        except OSError:
-            continue
+def _kill_a_worker(driver: subprocess.Popen, wait_s: float = WORKER_WAIT_S) -> bool:
+    """SIGKILL one Ray worker process of ``driver`` that runs a run, waiting up to ``wait_s``
+    for one (a resumed session may still be starting Ray); False if none ran by then."""
+    deadline = time.monotonic() + wait_s
+    while driver.poll() is None and time.monotonic() < deadline:
+        for pid in _descendants(driver.pid):
+            try:
+                if Path(f"/proc/{pid}/cmdline").read_bytes().startswith(WORKER_TITLE):
+                    os.kill(pid, signal.SIGKILL)
+                    return True
+            except OSError:
+                continue
+        time.sleep(0.5)
     return False
 
 
