@@ -44,12 +44,14 @@ def draw(run_dir: str | Path, *, title: str = ""):
     data = load_run_dir(run_dir)
     panels = build_panels(data.runs, data.curves)
     schedules = list(dict.fromkeys(p.schedule for p in panels))
-    fig, axes = plt.subplots(1, max(1, len(schedules)), figsize=(6.4 * max(1, len(schedules)),
-                                                                 4.4), squeeze=False)
+    n = max(1, len(schedules))
+    fig, axes = plt.subplots(1, n, figsize=(7.2 * n, 4.8), squeeze=False)
     for ax, schedule in zip(axes[0], schedules):
         _draw_schedule(ax, [p for p in panels if p.schedule == schedule], schedule)
     if title:
-        fig.suptitle(title, fontsize=10)
+        import textwrap
+
+        fig.suptitle("\n".join(textwrap.wrap(title, 40 + 60 * n)), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -76,7 +78,7 @@ def _draw_schedule(ax, panels: list, schedule: str) -> None:
     ax.set_yscale("log")
     ax.set_xlim(0, n_max)
     ax.set_xlabel("samples evaluated")
-    ax.set_ylabel("best fitness (mean over repeats, smoothed a = 300)")
+    ax.set_ylabel(f"best fitness (mean, smoothed a = {THESIS_WIDTH})")
     ax.set_title(schedule, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
