@@ -1,4 +1,4 @@
-"""Manifest -> chains of runs, with stable ids and seeds (DESIGN §9).
+"""Manifest -> chains of runs, with stable ids and seeds (docs/manifest.md).
 
 Expansion: transitions x schedules x samplers x repeats -> chains; a chain is the list of runs
 over its schedule's values. A transition no schedule covers gets one single-step chain per

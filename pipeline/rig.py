@@ -1,4 +1,4 @@
-"""Load a character rig from ``rigs/<name>/``: a MuJoCo model plus a bone map (DESIGN §3).
+"""Load a character rig from ``rigs/<name>/``: a MuJoCo model plus a bone map (docs/design.md#rig).
 
 A rig folder holds an MJCF file (bodies named by Unity Mecanim humanoid bones, one hinge per
 actuated DOF, a free root) and ``bones.toml`` (bone -> body, joints, torque group, importance

@@ -1,4 +1,4 @@
-"""The run directory: Parquet layout, atomic writes, readers (DESIGN §10; schema in docs/store.md).
+"""The run directory: Parquet layout, atomic writes, readers (schema in docs/store.md).
 
 Only the driver writes here, and every file is written atomically (a temporary file in the same
 folder, then ``os.replace``). ``RunStore`` is the writer; ``load_curves`` / ``load_runs`` are the

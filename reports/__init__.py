@@ -1,4 +1,4 @@
-"""HTML comparison reports from a run directory (DESIGN §11, issue 6).
+"""HTML comparison reports from a run directory (docs/report.md).
 
 ``render_report(run_dir, *, raw=False, smoothing=300, renderer="auto", progress_fn=None)``
 writes ``run_dir/report/index.html``: one self-contained page (inline SVG plots, images as data

@@ -1,4 +1,4 @@
-"""The graph at a glance: a from x to matrix of the transitions (issue 14).
+"""The graph at a glance: a from x to matrix of the transitions (docs/report.md).
 
 Rows are source states, columns target states, in the manifest's state order. Each cell links
 to its transition (its own page in a paged report, its card otherwise) and shows a small

@@ -1,4 +1,4 @@
-"""``render_report``: a run directory -> ``report/index.html`` (issue 6, DESIGN §11).
+"""``render_report``: a run directory -> ``report/index.html`` (docs/report.md).
 
 Order of work: read the directory; build the sampler panels and tables; per transition pick
 the best run, rebuild its clip and the crossfade and measure both; render every picture in one

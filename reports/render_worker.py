@@ -14,7 +14,7 @@ environment the parent sets (``reports.render``). JOB is an ``.npz`` (plain arra
 OUT gets ``shot<i>`` (N, H, W, 3) uint8 and ``backend``. The scene is the rig with the run's
 obstacles plus presentation-only changes (a gradient sky, a checker floor, left limbs blue and
 right limbs orange); shadows and reflections are off (about 10x faster on a software
-rasterizer, DESIGN §13).
+rasterizer).
 """
 
 from __future__ import annotations

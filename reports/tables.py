@@ -1,4 +1,4 @@
-"""The sampler comparison: curve aggregation over repeats and the per-step table (issue 6).
+"""The sampler comparison: curve aggregation over repeats and the per-step table (docs/report.md).
 
 Groups: one *panel* per (schedule, transition, step), one *series* per sampler in it, made of
 the repeats' runs. A run's curve is its ``best_so_far`` column in sample-index order; curves of

@@ -1,4 +1,5 @@
-"""The report's variants: the best clip of every schedule step, side by side (issue 15).
+"""The report's variants: the best clip of every schedule step, side by side (docs/manifest.md,
+re-tuning).
 
 ``export --variants`` writes ``clips/<transition>/variants/<vary>=<value>.glb`` and a sidecar
 per schedule step (``pipeline.export.variants``). For every transition that has them, the page

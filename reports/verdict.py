@@ -1,4 +1,5 @@
-"""Which clip to ship: the DESIGN §14 targets checked on a transition's metrics (issue 12).
+"""Which clip to ship: the shipping targets (docs/design.md#shipping-verdict) checked on a
+transition's metrics.
 
 Pure functions on ``ClipMetrics`` (``reports.metrics``): ``physics`` is the clip as exported
 (after its end treatment), ``crossfade`` the crossfade of the same length, ``unblended`` the
@@ -58,8 +59,8 @@ def ratio(a: float, b: float) -> float:
 
 
 def checks(physics, crossfade, unblended=None, *, n_frames: int | None = None) -> list[Check]:
-    """Every DESIGN §14 target on the metrics of the exported physics clip (``n_frames``: its
-    length in frames, when known: 1 is a hard cut)."""
+    """Every shipping target (docs/design.md#shipping-verdict) on the metrics of the exported
+    physics clip (``n_frames``: its length in frames, when known: 1 is a hard cut)."""
     out = [
         _check("foot sliding", physics.foot_sliding,
                max(crossfade.foot_sliding / 3.0, SLIDE_FLOOR)

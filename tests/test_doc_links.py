@@ -38,3 +38,16 @@ def test_every_docs_page_named_exists():
     named = {m for f in files for m in re.findall(r"docs/[\w-]+\.md", f.read_text(encoding="utf-8"))}
     assert len(named) >= 5
     assert sorted(n for n in named if not (REPO / n).is_file()) == []
+
+
+# a user's clone has no design notes or issue tracker of the project's own: references go to
+# the repository's docs (the patterns are split so this file does not match itself)
+FOREIGN = re.compile("DESIGN" + r" ?§|\bissues? #?\d+\b", re.I)
+
+
+def test_no_reference_to_design_sections_or_issues():
+    files = [f for f in linking_files() if f.suffix in (".md", ".py")]
+    hits = [f"{f.relative_to(REPO)}:{n}: {line.strip()}" for f in files
+            for n, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1)
+            if FOREIGN.search(line)]
+    assert hits == []

@@ -1,6 +1,6 @@
-"""Incremental manifests (issue 15): a changed manifest re-run into its run directory keeps what
-is unchanged, runs what is new or changed, retires (and with --prune deletes) the rest; the real
-pipeline on an embedded Ray, tiny budgets."""
+"""Incremental manifests (docs/store.md, a growing library): a changed manifest re-run into its run
+directory keeps what is unchanged, runs what is new or changed, retires (and with --prune deletes)
+the rest; the real pipeline on an embedded Ray, tiny budgets."""
 
 from __future__ import annotations
 

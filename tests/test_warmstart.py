@@ -1,6 +1,6 @@
-"""Warm re-tuning (issue 15): a transition whose goals changed starts from the last sampler state
-of its earlier run in the same run directory; the sampler side without Ray, then the real
-pipeline on an embedded Ray with tiny budgets."""
+"""Warm re-tuning (docs/manifest.md, re-tuning): a transition whose goals changed starts from the
+last sampler state of its earlier run in the same run directory; the sampler side without Ray, then
+the real pipeline on an embedded Ray with tiny budgets."""
 
 from __future__ import annotations
 

@@ -6,8 +6,9 @@ crouch -> stand, stand -> walk; 4000 samples, 3 seeds, the sampler ``--sampler``
 then ``export_run`` exactly as ``run`` exports) into a run directory under ``runs/`` (so an
 interrupted bench resumes), then measures every transition's exported clip as the report
 does (``reports.transitions.build_motion``): the unblended physics, the exported physics and
-the crossfade on every report metric, the DESIGN §14 targets and the verdict, and the goal
-parts of the physics clip. ``--quick`` runs tiny budgets (CI; the numbers mean nothing).
+the crossfade on every report metric, the shipping targets (docs/design.md#shipping-verdict) and the
+verdict, and the goal parts of the physics clip. ``--quick`` runs tiny budgets (CI; the numbers mean
+nothing).
 
 Last line: one JSON object, per transition and ``worst`` (the largest over transitions):
 ``foot_sliding``, ``foot_sliding_crossfade`` (m/s), ``foot_sliding_ratio`` (exported physics

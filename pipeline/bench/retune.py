@@ -1,4 +1,5 @@
-"""``python -m pipeline bench retune``: how much a warm re-tuning saves (issue 15).
+"""``python -m pipeline bench retune``: how much a warm re-tuning saves (docs/manifest.md,
+re-tuning).
 
 The thesis's promise, measured through the real pipeline: a finished stand -> crouch run
 (``manifests/bench-retune.toml``: one footstep forward, sigma_J = 200), then the manifest

@@ -1,4 +1,4 @@
-"""Bone-name maps from clip files' skeletons onto the rig's Mecanim bones (DESIGN §4).
+"""Bone-name maps from clip files' skeletons onto the rig's Mecanim bones (docs/design.md#states).
 
 Built-in maps list, per rig bone, the source names that stand for it, best first (a rig
 ``Spine`` is the whole upper torso, so it takes the *chest* bone when the file has one):

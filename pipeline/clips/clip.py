@@ -1,4 +1,4 @@
-"""The ``Clip`` type: a keyframed animation on a rig, sampled at any time (DESIGN §4).
+"""The ``Clip`` type: a keyframed animation on a rig, sampled at any time (docs/design.md#states).
 
 Frames hold MuJoCo generalized positions of the rig: root position (m, world, Z up), root
 rotation (unit quaternion w, x, y, z) and the J hinge angles (rad) in the rig's joint order.

@@ -1,4 +1,4 @@
-"""Retargeting a file's skeleton animation onto the rig (DESIGN §4; method in docs/clips.md).
+"""Retargeting a file's skeleton animation onto the rig (docs/clips.md).
 
 Importers (``bvh.py``, ``gltf.py``) hand over a ``SourceMotion``: every joint's *world*
 position and rotation per frame and at rest, in the file's own frame and units. ``retarget``:

@@ -1,4 +1,5 @@
-"""States taken from clips (thesis 8.2, DESIGN §4): pose plus velocities by finite difference.
+"""States taken from clips (thesis 8.2, docs/design.md#states): pose plus velocities by finite
+difference.
 
 A ``State`` is the rig's generalized position and velocity and, for the goals, the world
 positions and linear velocities of every bone body. Velocities come from a difference over

@@ -1,4 +1,4 @@
-"""``export_run``: (re-)export every transition's best clip from a run directory (DESIGN §10).
+"""``export_run``: (re-)export every transition's best clip from a run directory (docs/store.md).
 
 For each transition, the run with the highest ``best_fitness`` among its ``ok`` runs (across
 schedule steps and samplers) is chosen. Its problem is rebuilt from the run directory's
@@ -63,7 +63,7 @@ class ExportSummary:
     @property
     def failed(self) -> list[tuple[str, str]]:
         """The skipped transitions that are failures: all but those whose runs found no
-        transition (a recorded outcome, DESIGN §15, not a failed export)."""
+        transition (a recorded outcome, not a failed export)."""
         return [(n, r) for n, r in self.skipped if n not in self.no_transition]
 
 

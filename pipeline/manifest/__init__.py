@@ -1,4 +1,4 @@
-"""Manifests: TOML files listing states, transitions, budgets and sweeps (DESIGN §9).
+"""Manifests: TOML files listing states, transitions, budgets and sweeps (docs/manifest.md).
 
 ``load_manifest(path, scale=1.0, budget_scale=1.0, repeats=None)`` reads and validates a manifest into a frozen ``Manifest``;
 every error is a ``ManifestError`` naming the file, the key path and what was expected. The

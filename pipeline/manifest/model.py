@@ -1,4 +1,4 @@
-"""The validated manifest: frozen dataclasses, no I/O (DESIGN §9, docs/manifest.md).
+"""The validated manifest: frozen dataclasses, no I/O (docs/manifest.md).
 
 ``pipeline.manifest.load_manifest`` builds these from a TOML file; ``pipeline.jobs`` expands them
 into chains of runs. Every value here is already checked, defaults applied and paths resolved.

@@ -1,4 +1,4 @@
-"""TOML manifest -> validated ``Manifest`` (DESIGN §9; the format is documented in docs/manifest.md).
+"""TOML manifest -> validated ``Manifest`` (the format is documented in docs/manifest.md).
 
 Each ``_parse_*`` function validates one section through ``Table`` (which names the file and key
 path in every error) and returns frozen data. Nothing here writes files or starts anything.

@@ -1,7 +1,8 @@
-"""Balance feedback on the servo targets (issue 13): an optional layer, SIMBICON-style.
+"""Balance feedback on the servo targets (docs/moving.md): an optional layer, SIMBICON-style.
 
-Open-loop servo targets from a state with momentum topple the character (DESIGN §15). This
-layer adds, every physics step, corrections to the optimized targets computed from the body's
+Open-loop servo targets from a state with momentum topple the character
+(docs/design.md#moving-transitions). This layer adds, every physics step, corrections to the
+optimized targets computed from the body's
 state, the way SIMBICON (Yin, Loken and van de Panne 2007) closes its loop:
 
 - support: the feet touching the ground (their contact sensors); the support point is the
@@ -55,7 +56,7 @@ UPDATE_EVERY = 1
 class BalanceGains:
     """Feedback gains (see the module docstring). step_d, ankle_d: rad/m; step_v, ankle_v:
     rad/(m/s); torso: rad/rad; limit: rad; fade: s (0 = none). Defaults: measured on walk ->
-    crouch (issue 13)."""
+    crouch (docs/moving.md)."""
 
     step_d: float = 0.3
     step_v: float = 0.3

@@ -1,4 +1,4 @@
-"""Did the character fall? (issue 13's yardstick for transitions out of moving clips)
+"""Did the character fall? (the yardstick for transitions out of moving clips, docs/moving.md)
 
 A simulated clip *falls* when, on any of its frames up to the cut,
 

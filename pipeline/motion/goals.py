@@ -1,4 +1,4 @@
-"""The goals and the fitness of a simulated trajectory (thesis 8.3, DESIGN §7).
+"""The goals and the fitness of a simulated trajectory (thesis 8.3, docs/design.md#goals).
 
 Every formula is a small pure function on arrays so it can be tested against hand-computed
 values. Shapes: F frames, B bone bodies; positions in m, velocities in m/s, times in s.
@@ -88,8 +88,8 @@ def collision_error(head_touch: np.ndarray, chest_touch: np.ndarray, m_h: float,
 
 
 def foot_slip(foot_vel: np.ndarray, grounded: np.ndarray) -> float:
-    """mu_S (optional goal, issue 12): mean squared horizontal speed ((m/s)^2) of the feet
-    while they touch the ground, over the cut trajectory; 0 if no foot ever touches it.
+    """mu_S (optional goal, docs/design.md#optional-goals): mean squared horizontal speed ((m/s)^2)
+    of the feet while they touch the ground, over the cut trajectory; 0 if no foot ever touches it.
 
     foot_vel (F, n_feet, 3): world linear velocities of the foot bodies (their origin is the
     ankle, so a foot rolling over its toe counts a little too); grounded (F, n_feet) bool: the

@@ -1,4 +1,4 @@
-"""Initial guesses other than the thesis's (issue 13): named, opt-in.
+"""Initial guesses other than the thesis's (docs/moving.md): named, opt-in.
 
 ``thesis`` (``ParameterSpace.initial_guess``, thesis 8.4): a straight line in joint space from
 the start pose to the end pose, which ignores the source's momentum.

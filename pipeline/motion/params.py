@@ -1,4 +1,5 @@
-"""Trajectory parameters (thesis 8.1 and 8.4, DESIGN §5): the unit box <-> physical controls.
+"""Trajectory parameters (thesis 8.1 and 8.4, docs/design.md#controls): the unit box <-> physical
+controls.
 
 The optimizer sees x in [0, 1]^D, D = 34 K. Control point k (k = 1..K) holds, in this order,
 

@@ -1,4 +1,4 @@
-"""One transition as an optimization problem: f(x) for x in [0, 1]^D (DESIGN §4-7).
+"""One transition as an optimization problem: f(x) for x in [0, 1]^D (docs/design.md).
 
 ``build_problem(spec)`` loads the rig, the scene and both clips, takes the start state (source
 clip at its leave time) and the goal state (target clip at its enter time, moved by
@@ -170,7 +170,7 @@ def build_problem(spec: TransitionSpec, *, capacity: int = 32, nthread: int = 1
 
 
 class TransitionProblem:
-    """f(x) of DESIGN §7 for one transition. ``dim`` = 34 K; x in [0, 1]^dim."""
+    """f(x) of docs/design.md#fitness for one transition. ``dim`` = 34 K; x in [0, 1]^dim."""
 
     def __init__(self, core: _Core, spec: TransitionSpec):
         self._core, self.spec = core, spec
@@ -246,7 +246,8 @@ class TransitionProblem:
         return Schedule(targets=targets, limits=limits)
 
     def score(self, r: Rollout) -> EvalResult:
-        """Goals and total fitness of one rollout (DESIGN §7), cut at or after min_duration."""
+        """Goals and total fitness of one rollout (docs/design.md#goals), cut at or after
+        min_duration."""
         if r.status != "ok":
             return EvalResult.failed(r.status, r.reason)
         first = goals.first_cut_frame(r.times, self.spec.min_duration)
@@ -280,7 +281,7 @@ class TransitionProblem:
                                      self.spec.head_penalty, self.spec.chest_penalty)
         f = goals.total_fitness(float(f_e[i]), mu_j, mu_d, s.J, s.D)
         mu_s = float("nan")
-        if np.isfinite(s.S):  # optional (issue 12): off, the thesis's fitness is untouched
+        if np.isfinite(s.S):  # docs/design.md#optional-goals; off = the thesis's fitness
             feet = core.feet
             mu_s = goals.foot_slip(r.body_vel[:i + 1, feet], r.touching[:i + 1, feet])
             f *= goals.optional_factor(mu_s, s.S)

@@ -1,4 +1,4 @@
-"""The outcome of evaluating one trajectory parameter vector (DESIGN §7)."""
+"""The outcome of evaluating one trajectory parameter vector (docs/design.md#goals)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The simulated scene: the rig on a ground plane plus the manifest's obstacles (DESIGN §6).
+"""The simulated scene: the rig on a ground plane plus the manifest's obstacles
+(docs/design.md#simulation).
 
 Obstacles are boxes (centre, half-sizes, yaw) and meshes loaded with trimesh; each connected
 component of a mesh becomes one convex MuJoCo mesh geom (MuJoCo collides meshes by their convex

@@ -1,4 +1,4 @@
-"""Batched MuJoCo simulation of control schedules (DESIGN §6).
+"""Batched MuJoCo simulation of control schedules (docs/design.md#simulation).
 
 Each simulation starts from ``mj_resetData`` plus the start state (solver warm-start cleared),
 so a result never depends on what ran before it, and ``mujoco.batch`` keeps every simulation

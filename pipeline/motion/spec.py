@@ -16,7 +16,7 @@ from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
 from pipeline.motion.tail import TrackedTail
 
-FOOTSTEP_M = 0.4  # one footstep, DESIGN §4
+FOOTSTEP_M = 0.4  # one footstep (docs/design.md#states)
 # s: a bare spec's shortest transition, the defaults policy's (pipeline.defaults.MIN_DURATION,
 # a test keeps them equal; a shorter one is a hard cut in disguise); the thesis's manifests set
 # 0, its own eq. 8.7 over every frame
@@ -124,7 +124,7 @@ class Environment:
 
 @dataclass(frozen=True)
 class TransitionSpec:
-    """One transition problem (DESIGN §4-7).
+    """One transition problem (docs/design.md).
 
     root_offset: (forward, left) metres in the source's heading frame, added to the target root.
     heading: degrees, counter-clockwise about Z, applied to the target pose.

@@ -1,4 +1,4 @@
-"""Ray execution of a manifest: chains of dependent tasks, resume, progress (DESIGN §10).
+"""Ray execution of a manifest: chains of dependent tasks, resume, progress (docs/store.md).
 
 ``run_manifest(manifest, out_dir, ...)`` is the whole pipeline run: check the run directory
 (a directory of another manifest's run grows incrementally, ``runner.incremental``; ``force``

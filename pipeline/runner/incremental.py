@@ -1,4 +1,5 @@
-"""Incremental manifests: a changed manifest re-run into the run directory it ran in (issue 15).
+"""Incremental manifests: a changed manifest re-run into the run directory it ran in
+(docs/store.md).
 
 A run directory is a library that grows with its manifest. Re-running a changed manifest into
 it keeps every finished run whose run id the new manifest still has (same transition, spec,

@@ -1,4 +1,4 @@
-"""Which runs still need to run, and from which state (resume, DESIGN §10).
+"""Which runs still need to run, and from which state (resume, docs/store.md).
 
 A run counts as finished when ``runs.parquet`` records it with status ``ok`` or
 ``no_transition`` (it ran to the end; failed runs are retried). An unchained chain runs every

@@ -1,5 +1,6 @@
-"""Samplers for the spacetime problem (DESIGN §8): the sequential mutated kd-tree importance
-sampler and its peers behind one ask/tell interface, a driver, and plain-array checkpoints.
+"""Samplers for the spacetime problem (docs/design.md#samplers): the sequential mutated kd-tree
+importance sampler and its peers behind one ask/tell interface, a driver, and plain-array
+checkpoints.
 
 Typical use (one chain of runs over a schedule of goal values)::
 

@@ -1,4 +1,5 @@
-"""``SamplerConfig``: every tunable of every sampler, frozen and validated (DESIGN §8).
+"""``SamplerConfig``: every tunable of every sampler, frozen and validated
+(docs/design.md#samplers).
 
 One config type serves all samplers so a manifest can carry one ``[sampler]`` table and a
 checkpoint can store it as one JSON string. Fields a sampler does not use are ignored by it.

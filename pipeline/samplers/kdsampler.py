@@ -1,4 +1,5 @@
-"""The mutated kd-tree importance sampler and its sequential mode (DESIGN §8, thesis ch. 10).
+"""The mutated kd-tree importance sampler and its sequential mode (docs/design.md#samplers, thesis
+ch. 10).
 
 One class, three chain behaviours (``mode``), chosen by name in the registry:
 

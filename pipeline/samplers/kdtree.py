@@ -1,4 +1,5 @@
-"""A kd-tree over the unit box [0,1]^D with exactly one evaluated sample per leaf (DESIGN §8).
+"""A kd-tree over the unit box [0,1]^D with exactly one evaluated sample per leaf
+(docs/design.md#samplers).
 
 The leaves partition the box into axis-aligned boxes. Every node carries the sum of
 ``w * V**e`` over the leaves below it (w = the leaf sample's weight, V = the leaf's volume), so a

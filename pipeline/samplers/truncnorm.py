@@ -1,6 +1,6 @@
 """Exact truncated normal sampling by the inverse CDF, safe far out in the tails.
 
-A mutation (DESIGN §8, step 3) draws each coordinate from N(mean, std^2) restricted to
+A mutation (docs/design.md#kd-tree-sampler) draws each coordinate from N(mean, std^2) restricted to
 [low, high]. Rejection sampling would loop for ever when the box edge is many standard
 deviations from the mean (std is as small as 1e-4 here), and a lookup table is not exact, so
 this inverts the CDF in log space:

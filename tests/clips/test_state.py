@@ -1,4 +1,4 @@
-"""Clips and the states taken from them (DESIGN §4)."""
+"""Clips and the states taken from them (docs/design.md#states)."""
 
 import math
 

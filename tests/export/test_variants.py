@@ -1,5 +1,5 @@
 """``export --variants``: the best clip of every schedule step, and the report's side-by-side
-table of them (issue 15), on a small real run directory built in this process."""
+table of them (docs/manifest.md, re-tuning), on a small real run directory built in this process."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Every formula of DESIGN §7 against values computed by hand on small fixtures."""
+"""Every formula of docs/design.md#goals against values computed by hand on small fixtures."""
 
 import math
 

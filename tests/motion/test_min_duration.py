@@ -1,5 +1,5 @@
-"""The minimum transition duration (issue 13): the cut is searched from min_duration on, a
-simulation that ends earlier is a failed sample, the hard cut is x-independent, and the thesis
+"""The minimum transition duration (docs/design.md#hard-cut): the cut is searched from min_duration
+on, a simulation that ends earlier is a failed sample, the hard cut is x-independent, and the thesis
 manifests (min_duration = 0) keep today's fitness bit for bit."""
 
 import math

@@ -1,5 +1,6 @@
-"""The optional foot-slip goal (issue 12): hand-computed values, and the thesis's fitness kept
-bit-identical while it is off (golden values recorded before the goal existed)."""
+"""The optional foot-slip goal (docs/design.md#optional-goals): hand-computed values, and the
+thesis's fitness kept bit-identical while it is off (golden values recorded before the goal
+existed)."""
 
 import math
 

@@ -1,4 +1,5 @@
-"""Which clip to ship: the DESIGN §14 targets on hand-made metrics (reports.verdict)."""
+"""Which clip to ship: the shipping targets (docs/design.md#shipping-verdict) on hand-made metrics
+(reports.verdict)."""
 
 import math
 

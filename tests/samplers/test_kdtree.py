@@ -1,4 +1,5 @@
-"""kd-tree invariants, the tie-safe split, selection frequencies and pruning (DESIGN §8)."""
+"""kd-tree invariants, the tie-safe split, selection frequencies and pruning
+(docs/design.md#samplers)."""
 
 from __future__ import annotations
 
