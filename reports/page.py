@@ -21,13 +21,13 @@ from reports.goalparts import goal_chart, goal_parts
 from reports.health import format_duration, health_of
 from reports.html import cards, esc, num, page
 from reports.images import animation_uri, data_uri, filmstrip, preview_frames
-from reports.kinematics import ClipKinematics
+from pipeline.quality.kinematics import ClipKinematics
 from reports.matrix import thumbnail
 from reports.render import FrameRenderer, Shot
 from reports.smoothing import THESIS_WIDTH
 from reports.tables import build_panels, panel_table
 from reports.transitions import (
-    Motion, best_runs, build_motion, describe_failure, no_transition_reason,
+    Motion, best_runs, build_motion, describe_failure, exported_record, no_transition_reason,
 )
 
 ProgressFn = Callable[[str, float], None]
@@ -62,11 +62,7 @@ def render_report(run_dir: str | Path, *, raw: bool = False, smoothing: int = TH
                      smoothing=None if raw else smoothing, paged=paged,
                      variants_html=variants_html)
     out = Path(run_dir) / "report" / "index.html"
-    from pipeline.export.graphfile import set_verdicts
     from pipeline.store import atomic_write_bytes
-
-    # the verdicts (when this report computes them) go into the engine's clips/graph.json
-    set_verdicts(run_dir, {v.name: getattr(v, "verdict", "") or None for v in views})
 
     atomic_write_bytes(out, text.encode("utf-8"))
     out.chmod(0o644)  # a page to share (temporary files are created 0600)
@@ -151,7 +147,8 @@ def _transitions(data: RunData, mode: str, say: ProgressFn
     views, motions = [], {}
     for k, (name, row) in enumerate(best.items()):
         say(f"rebuilding {name}", 0.15 + 0.3 * k / max(len(best), 1))
-        view = sections.TransitionView(name, row, files=_files(data, name))
+        view = sections.TransitionView(name, row, files=_files(data, name),
+                                       record=exported_record(data.root, name, row))
         if row is None:
             view.no_transition = no_transition_reason(data.runs, name)
         else:

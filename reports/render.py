@@ -119,7 +119,7 @@ def skeleton_frames(specs: list[str], shots: list[Shot]) -> list[np.ndarray]:
     """Every shot drawn as a skeleton (the no-OpenGL fallback)."""
     from pipeline.jobs import spec_from_json
     from pipeline.rig import load_rig
-    from reports.kinematics import ClipKinematics
+    from pipeline.quality.kinematics import ClipKinematics
     from reports.skeleton import draw_frames
 
     rigs = [load_rig(spec_from_json(s).rig) for s in specs]

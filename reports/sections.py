@@ -9,10 +9,11 @@ from reports.curves import value_label
 from reports.goalparts import GoalPart, limiting
 from reports.health import Health, format_duration
 from reports.html import cards, esc, num, slug, table
-from reports.metrics import METRIC_ROWS, ClipMetrics
+from pipeline.quality.metrics import METRIC_ROWS, ClipMetrics
 from reports.style import sampler_color
 from reports.tables import BASELINE, Panel, TableRow
-from reports.verdict import SEVERITY, checks, verdict
+from pipeline.quality.record import SHIPPED_CROSSFADE, shipped_for
+from pipeline.quality.verdict import SEVERITY, checks, verdict
 
 
 @dataclass
@@ -35,13 +36,24 @@ class TransitionView:
     no_transition: str = ""  # without an ok run: why its runs found no transition ("" = none)
     fall: str = ""  # why the best clip falls (pipeline.motion.falls), "" if it does not
     end: str = ""  # the exported clip's end treatment
+    record: dict = field(default_factory=dict)  # the export's quality record (its sidecar)
 
     @property
     def verdict(self) -> str:
-        """Which clip to ship (``reports.verdict``); "" without metrics."""
+        """Which clip to ship: the export's verdict when it recorded one for this run, else
+        computed here (``pipeline.quality.verdict``); "" without either."""
+        if self.record.get("verdict"):
+            return str(self.record["verdict"])
         p, c = self.metrics.get("physics"), self.metrics.get("crossfade")
-        return (verdict(p, c, self.metrics.get("unblended"), n_frames=self.n_frames)
-                if p and c else "")
+        return (verdict(p, c, self.metrics.get("unblended"), n_frames=self.n_frames,
+                        fell=bool(self.fall)) if p and c else "")
+
+    @property
+    def shipped(self) -> str:
+        """``physics`` or ``crossfade``: what the export ships (or would ship); "" unknown."""
+        return str(self.record.get("shipped") or (shipped_for(self.verdict)
+                                                  if self.row is not None and self.verdict
+                                                  else ""))
     thumb: str = ""  # data URI: the graph matrix's small animated thumbnail (reports.matrix)
 
 
@@ -62,26 +74,34 @@ def overview_table(views: list[TransitionView]) -> str:
         if v.row is None:
             what = (f'no transition: {esc(v.no_transition)}' if v.no_transition else
                     "no ok run")
-            rows.append([link, f'<span class="notreached">{what}</span>'] + ["–"] * 6)
-            attrs.append({"transition": v.name, "verdict": ""})
+            if v.shipped == SHIPPED_CROSSFADE:
+                what += " · ships the crossfade"
+            rows.append([link, f'<span class="notreached">{what}</span>'] + ["–"] * 7)
+            attrs.append({"transition": v.name, "verdict": v.verdict, "shipped": v.shipped})
             continue
         worst = limiting(v.parts) if v.parts else None
         p, c = v.metrics.get("physics"), v.metrics.get("crossfade")
         pair = (lambda a, f: f'{num(getattr(p, a), f)} <span class="unit">vs '
                 f'{num(getattr(c, a), f)}</span>' if p and c else "–")
         falls = ' <span class="notreached">falls</span>' if v.fall else ""
-        rows.append([link, _verdict_pill(v.verdict), num(v.row["best_fitness"], "{:.4f}") + falls,
+        ship = _verdict_pill(v.verdict) + (' <span class="unit">ships the crossfade</span>'
+                                           if v.shipped == SHIPPED_CROSSFADE else "")
+        rows.append([link, ship, num(v.row["best_fitness"], "{:.4f}") + falls,
                      num(v.duration, "{:.2f} s"), esc(worst.label) if worst else "–",
                      pair("foot_sliding", "{:.3f}"), pair("ground_penetration", "{:.3f}"),
-                     pair("seam_out", "{:.2f}")])
-        attrs.append({"transition": v.name, "verdict": v.verdict})
+                     pair("self_penetration", "{:.3f}"), pair("seam_out", "{:.2f}")])
+        attrs.append({"transition": v.name, "verdict": v.verdict, "shipped": v.shipped})
     head = ["transition", "ship", "best f", "length", "limited by", "foot sliding m/s",
-            "penetration m", "jump into target m/s"]
-    return (table(head, rows, numeric=(2, 3, 5, 6, 7), row_attrs=attrs, cls="overview-table")
+            "ground penetration m", "self-penetration m", "jump into target m/s"]
+    return (table(head, rows, numeric=(2, 3, 5, 6, 7, 8), row_attrs=attrs,
+                  cls="overview-table")
             + '<p class="caption">Worst first. Metrics: the physics clip as exported vs the '
-            'crossfade (lower is better). <i>Ship</i>: the shipping verdict (physics better: '
-            'every target met; crossfade better: the physics clip beats the crossfade on none '
-            'of sliding, penetration and the jump into the target; mixed otherwise).</p>')
+            'crossfade (lower is better). <i>Ship</i>: the shipping verdict (physics better: every target '
+            'met; crossfade better: the physics clip falls, or beats the crossfade on none of '
+            'sliding, penetration and the jump into the target; mixed otherwise). Where the '
+            'physics clip loses, the export ships the inertialized crossfade in its place. '
+            'Self-penetration: the deepest overlap of two body parts that are not joined '
+            '(measured only; the simulation does not collide them).</p>')
 
 
 def _worst_first(v: TransitionView) -> tuple:
@@ -105,8 +125,8 @@ def transition_card(v: TransitionView) -> str:
         return (f'{open_tag}<div class="thead"><h3>{_title(v)}</h3></div><div class="note '
                 f'error" data-kind="no-transition"><b>No transition.</b> Its runs ran to the '
                 f'end, but the best is no better than cutting to the target at once: '
-                f'{esc(v.no_transition)}. Nothing was exported; see <a href="#health">run '
-                f'health</a>.</div></article>')
+                f'{esc(v.no_transition)}. {_no_transition_ships(v)} See <a href="#health">run '
+                f'health</a>.</div>{_files_block(v) if v.files else ""}</article>')
     if v.row is None:
         return (f'{open_tag}<div class="thead"><h3>{_title(v)}</h3></div><div class="note '
                 'error">No run of this transition finished ok; see <a href="#health">run '
@@ -177,11 +197,15 @@ def _metrics_block(v: TransitionView) -> str:
                      f'<span class="{cb}">{num(b, fmt)}</span>'])
         attrs.append({"metric": attr, "physics": repr(float(a)), "crossfade": repr(float(b)),
                       "unblended": repr(float(s))})
-    failed = [c for c in checks(phys, cross, sim, n_frames=v.n_frames) if not c.ok]
+    failed = [c for c in checks(phys, cross, sim, n_frames=v.n_frames, fell=bool(v.fall))
+              if not c.ok]
     why = ("every shipping target met" if not failed else "missed: " + "; ".join(
         f"{esc(c.name)} {c.value:.3g} &gt; {c.limit:.3g}" for c in failed))
-    head = (f'<p class="limit" data-kind="verdict" data-verdict="{esc(v.verdict)}">Ship: '
-            f'{_verdict_pill(v.verdict)} <span class="unit">({why})</span></p>')
+    ships = (' The export ships the <b>inertialized crossfade</b> in its place.'
+             if v.shipped == SHIPPED_CROSSFADE else "")
+    head = (f'<p class="limit" data-kind="verdict" data-verdict="{esc(v.verdict)}" '
+            f'data-shipped="{esc(v.shipped)}">Ship: {_verdict_pill(v.verdict)} '
+            f'<span class="unit">({why})</span>{ships}</p>')
     end = {"planted": "its end inertialized onto the goal pose placed on the simulation's "
                       "planted foot, feet kept by leg IK",
            "inertialize": "its end inertialized onto the goal pose, planted feet kept by leg IK",
@@ -197,6 +221,17 @@ def _metrics_block(v: TransitionView) -> str:
     return ("<h4>Best clip vs crossfade</h4>" + head
             + table(["metric", "unblended physics", "exported physics", "crossfade"], rows,
                     numeric=(1, 2, 3), row_attrs=attrs, cls="metrics-table") + note)
+
+
+def _no_transition_ships(v: TransitionView) -> str:
+    """What the export ships for a transition without one."""
+    if v.shipped != SHIPPED_CROSSFADE:
+        return "Nothing was exported."
+    blend = (v.record.get("metrics") or {}).get("blend") or {}
+    jump = blend.get("seam_out")
+    return ("The export ships the inertialized crossfade in its place"
+            + (f" (jump into the target {jump:.2f} m/s)" if isinstance(jump, float) else "")
+            + ".")
 
 
 def _better(a: float, b: float, tol: float = 1e-9) -> tuple[str, str]:

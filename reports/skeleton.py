@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from reports.camera import Camera
-from reports.kinematics import ClipKinematics
+from pipeline.quality.kinematics import ClipKinematics
 
 SKY, FLOOR, GRID_LINE = "#eef2f7", "#e2e4e0", "#c9ccc8"
 LEFT, RIGHT, TRUNK, FOOT = "#5a7fc4", "#e8894f", "#8a8580", "#3a3f4a"

@@ -6,8 +6,8 @@ per schedule step (``pipeline.export.variants``). For every transition that has 
 shows one table whose columns are the variants, so an animator compares them at a glance and
 picks one: an animated side view of each clip (the same camera for all), then the best
 fitness, the clip's length and cut time, the pose and jerk goal parts, the motion metrics of
-``reports.metrics`` and links to the files. A sidecar whose run is not in ``runs.parquet`` (an
-older export, a retired run) is left out. Nothing here prints; ``section`` returns HTML.
+``pipeline.quality.metrics`` and links to the files. A sidecar whose run is not in
+``runs.parquet`` (an older export, a retired run) is left out. Nothing here prints; ``section`` returns HTML.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def render(variants: dict[str, list[Variant]], root: Path, mode: str) -> str:
     animations in one batch; returns the renderer's name ("none": nothing to draw)."""
     from pipeline.jobs import spec_to_json
     from reports.camera import frame_view
-    from reports.kinematics import ClipKinematics
+    from pipeline.quality.kinematics import ClipKinematics
     from reports.render import FrameRenderer, Shot
     from reports.transitions import build_motion, describe_failure
 

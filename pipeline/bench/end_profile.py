@@ -65,8 +65,8 @@ def leg_bones(names: list[str]) -> list[int]:
 def profile(m, *, frames: bool = False) -> dict:
     """Print one transition's profile (a ``reports.transitions.Motion``) and return its
     JSON numbers."""
-    from reports.kinematics import ClipKinematics
-    from reports.metrics import squared_jerk
+    from pipeline.quality.kinematics import ClipKinematics
+    from pipeline.quality.metrics import squared_jerk
 
     u, p = m.metrics["unblended"], m.metrics["physics"]
     for k in ("foot_sliding", "ground_penetration", "seam_out", "jerk"):
@@ -91,7 +91,7 @@ def profile(m, *, frames: bool = False) -> dict:
 
 
 def _frame_table(m, ku, kp, ju: np.ndarray, jp: np.ndarray, legs: list[int]) -> None:
-    from reports.metrics import sliding_speeds
+    from pipeline.quality.metrics import sliding_speeds
 
     def sliding(points):
         speed, grounded = sliding_speeds(points, m.fps)

@@ -133,7 +133,7 @@ def measure_run(run_dir: Path, *, end: str | None = None) -> dict[str, dict]:
 
 
 def _ratio(a: float, b: float) -> float:
-    from reports.verdict import ratio
+    from pipeline.quality.verdict import ratio
 
     return ratio(a, b)
 
@@ -163,8 +163,7 @@ def summary_json(results: dict[str, dict]) -> dict:
 
 
 def print_transition(name: str, res: dict) -> None:
-    from reports.metrics import METRIC_ROWS
-    from reports.verdict import checks, verdict
+    from pipeline.quality.metrics import METRIC_ROWS
 
     runs = res["runs"]
     fits = ", ".join(f"{f:.4f}" if math.isfinite(f) else "-" for f in runs["best_fitness"])
@@ -183,9 +182,11 @@ def print_transition(name: str, res: dict) -> None:
                       ("f_E", "mu_P", "mu_R", "mu_V", "mu_J", "mu_D", "t_max"))
     print(f"   physics clip (end {m.end}): f {row['best_fitness']:.4f}; {parts}")
     n = len(m.physics)
-    missed = [f"{x.name} {x.value:.3g} > {x.limit:.3g}" for x in checks(p, c, u, n_frames=n)
-              if not x.ok]
+    missed = [f"{x.name} {x.value:.3g} > {x.limit:.3g}" for x in m.checks
+              if not x.ok and x.name != "falls"]
     if n < 2:
         missed = ["a hard cut: the best trajectory stops at its first frame"]
-    print(f"   verdict: {verdict(p, c, u, n_frames=n)}"
+    if m.fall:
+        missed.append(f"falls: {m.fall}")
+    print(f"   verdict: {m.verdict}"
           + (f" (missed: {'; '.join(missed)})" if missed else " (every target met)"))

@@ -7,8 +7,9 @@ and its sidecar (``pipeline.export.variants``). ``--validate`` also
 runs the Khronos glTF-Validator on every GLB written (needs ``npm ci --prefix
 tools/gltf-validator``). Exit codes: 0 exported (and valid); 1 nothing to export, or a file
 failed validation, or a transition (or variant) was skipped because it has no ok run or its
-export failed (a transition whose runs found no transition, ``no_transition``, only gets its
-marker and is not an error); 2 not a run directory or bad arguments.
+export failed (a transition whose runs found no transition, ``no_transition``, ships its
+inertialized crossfade and is not an error); 2 not a run directory or bad arguments. Each
+exported line says which clip ships ("physics" or "crossfade").
 """
 
 from __future__ import annotations
@@ -58,8 +59,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"skipped {name}: {reason}")
         for item in summary.exported:
             files = ", ".join(sorted(p.name for p in item.files.values()))
-            print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}) -> "
-                  f"{item.folder} [{files}]")
+            print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}), ships "
+                  f"{item.shipped} -> {item.folder} [{files}]")
         if not summary.exported:
             print(f"nothing to export in {args.run_dir}")
             return 1

@@ -1,7 +1,7 @@
-"""``clips/graph.json``: read it, write it, record the report's verdicts in it.
+"""``clips/graph.json``: read it, write it.
 
 Kept apart from ``library.py`` (which builds the file with the GLB writer) so that the report
-can record its verdicts without importing the exporter. Written atomically, as JSON with no NaN.
+can read it without importing the exporter. Written atomically, as JSON with no NaN.
 """
 
 from __future__ import annotations
@@ -23,16 +23,3 @@ def write_graph(run_dir: Path, graph: dict) -> None:
 
     text = json.dumps(graph, indent=2, allow_nan=False) + "\n"
     atomic_write_bytes(run_dir / "clips" / GRAPH, text.encode())
-
-
-def set_verdicts(run_dir: str | Path, verdicts: dict[str, str | None]) -> bool:
-    """Record the report's verdicts (transition name -> verdict) in ``graph.json``; False when
-    the run has no graph.json yet (not exported)."""
-    graph = read_graph(run_dir)
-    if graph is None:
-        return False
-    for t in graph["transitions"]:
-        if t["name"] in verdicts:
-            t["verdict"] = verdicts[t["name"]] or None
-    write_graph(Path(run_dir), graph)
-    return True

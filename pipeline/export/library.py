@@ -8,21 +8,24 @@ clip of the graph as a named animation:
   transitions leave and enter it at the times ``graph.json`` gives);
 - ``<from>-><to>`` for each exported transition (its own name when it is not ``<from>-<to>``):
   the keyframes of ``clips/<transition>/transition.glb`` copied as they are, so the library and
-  the single files play exactly the same motion.
+  the single files play exactly the same motion: the physics clip, or the inertialized
+  crossfade where that ships (``shipped``).
 
 ``graph.json`` (schema 1; times in seconds)::
 
     schema, package_version, run, rig, library, fps,
     states: {name: {animation, clip, time, duration}},
     transitions: [{name, from, to, file, animation, duration, leave_time, enter_time,
-                   fitness, verdict}],
-    missing: [{name, reason}]     transitions without an exported clip
+                   fitness, status, verdict, shipped, falls, metrics, self_penetration_bodies,
+                   checks}],
+    missing: [{name, reason}]     transitions without an exported clip (no run finished ok,
+                                  or the export failed)
     missing_states: [{name, reason}]   states whose clip could not be loaded (not in the library)
 
-``verdict`` is the report's quality verdict for the transition (which clip to ship); it is null
-until ``python -m pipeline report`` has computed one (``set_verdicts``), and stays null with a
-report that computes none. Both files are written atomically; ``write_library`` reads only the
-run directory (resolved manifest, the exported transitions' GLB and JSON sidecars).
+``verdict`` ... ``checks`` are the export's quality record of the transition, copied from its
+sidecar (``pipeline.quality.record``): which clip ships and why, each check with its value and
+limit. Both files are written atomically; ``write_library`` reads only the run directory
+(resolved manifest, the exported transitions' GLB and JSON sidecars).
 """
 
 from __future__ import annotations
@@ -39,9 +42,10 @@ from pipeline.errors import PipelineError, StoreError
 from pipeline.errors import ValidationError as ExportError
 from pipeline.export.glb import FLOAT, _Packer, gltf_document
 
-from pipeline.export.graphfile import GRAPH, read_graph, set_verdicts, write_graph  # noqa: F401
+from pipeline.export.graphfile import GRAPH, read_graph, write_graph  # noqa: F401
 
 SCHEMA = 1
+RECORD_KEYS = ("verdict", "shipped", "falls", "metrics", "self_penetration_bodies", "checks")
 LIBRARY = "library.glb"
 _WIDTH = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
 
@@ -193,7 +197,9 @@ def library_documents(run_dir: Path, exported, skipped, *, fps: float, skeleton:
             "name": meta["transition"], "from": src["state"], "to": dst["state"],
             "file": glb.relative_to(run_dir / "clips").as_posix(), "animation": name,
             "duration": duration, "leave_time": src["leave_time"],
-            "enter_time": dst["enter_time"], "fitness": meta.get("fitness"), "verdict": None})
+            "enter_time": dst["enter_time"], "fitness": meta.get("fitness"),
+            "status": meta.get("status", "ok"),
+            **{k: meta.get(k) for k in RECORD_KEYS}})
     names = [a["name"] for a in doc["animations"]]
     if len(set(names)) != len(names):
         raise ExportError(f"animation names collide in the library: {sorted(names)}")
@@ -237,13 +243,6 @@ def write_library(run_dir: str | Path, exported, skipped=(), *, fps: float = 30.
     run_dir = Path(run_dir)
     data, graph = library_documents(run_dir, exported, list(skipped), fps=fps,
                                     skeleton=skeleton if _gltf_states(run_dir) else "rig")
-    old = read_graph(run_dir)
-    if old:  # a re-export keeps the verdicts of transitions whose clip did not change
-        kept = {t["name"]: t for t in old.get("transitions", [])}
-        for t in graph["transitions"]:
-            prev = kept.get(t["name"])
-            if prev and prev.get("fitness") == t["fitness"]:
-                t["verdict"] = prev.get("verdict")
     path = run_dir / "clips" / LIBRARY
     atomic_write_bytes(path, data)
     write_graph(run_dir, graph)

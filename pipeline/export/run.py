@@ -1,22 +1,27 @@
-"""``export_run``: (re-)export every transition's best clip from a run directory (docs/store.md).
+"""``export_run``: (re-)export every transition's best clip from a run directory (docs/export.md).
 
 For each transition, the run with the highest ``best_fitness`` among its ``ok`` runs (across
 schedule steps and samplers) is chosen. Its problem is rebuilt from the run directory's
 ``manifest.resolved.toml`` (expanded with ``pipeline.jobs`` and matched by run id; the row's
 ``spec_json`` is the fallback when the ids differ, e.g. after a version change), its best vector
-``best/<run_id>.npy`` is simulated again, and ``transition_clip`` cuts and blends it so the
+``best/<run_id>.npy`` is simulated again, and ``clip_of_rollout`` cuts and blends it so the
 clip ends exactly on the target's pose, with the end treatment the manifest's ``[export] end``
-names (``--end`` overrides it; ``pipeline.clipend``). Written, atomically, to
+names (``--end`` overrides it; ``pipeline.clipend``). The clip is then measured
+against the crossfade and given its verdict (``pipeline.quality.motion``): where the physics
+clip loses (*crossfade better*: it falls, is a hard cut, or beats the crossfade on nothing) the
+inertialized crossfade ships in its place (``fallback.py``). Written, atomically, to
 ``clips/<transition>/``:
 
-- ``transition.glb``, ``transition.bvh``: the transition (formats as asked);
+- ``transition.glb``, ``transition.bvh``: the clip that ships;
 - ``preview.glb``, ``preview.bvh``: source tail + transition + target head (``preview.py``);
-- ``transition.json``: the sidecar (``sidecar.py``).
+- ``transition.json``: the sidecar (``sidecar.py``) with the quality record: the verdict, each
+  check with its value and limit, the metrics of the unblended, exported and crossfade motions,
+  and ``"shipped": "physics" | "crossfade"`` (``pipeline.quality.record``).
 
 A transition whose runs all ended ``no_transition`` (``pipeline.motion.run_status``: the best is
-no better than a hard cut) gets no clip at all: its folder holds only ``transition.json`` with
-``"status": "no_transition"`` and the reason (clip files of an earlier export are removed), so a
-studio's import script sees why there is nothing to import instead of a 0-frame "transition".
+no better than a hard cut) has no physics clip: it ships the inertialized crossfade (0.5 s),
+its sidecar with ``"status": "no_transition"``, the reason and ``"shipped": "crossfade"``, so an
+engine still has a playable graph and a studio's import script sees why.
 
 With GLB asked, ``clips/library.glb`` and ``clips/graph.json`` then hold the whole graph for an
 engine (``library.py``).
@@ -47,6 +52,7 @@ class ExportedTransition:
     folder: Path
     files: dict[str, Path]
     fitness: float
+    shipped: str = "physics"  # which clip the files hold: "physics" or "crossfade"
 
 
 @dataclass
@@ -103,21 +109,25 @@ def best_no_transition(group) -> dict | None:
                             na_position="last").iloc[0].to_dict()
 
 
-def _mark_no_transition(run_dir: Path, runs, name: str) -> bool:
-    """The no-clip marker of a transition without one (see the module docstring); False if
-    none of its runs ended ``no_transition`` (nothing finished at all)."""
-    from pipeline.export.sidecar import no_transition_sidecar
-    from pipeline.store import atomic_write_bytes
+def _export_no_transition(run_dir: Path, runs, name: str, specs: dict, formats, fps: float,
+                          bvh_scale: float, skeleton: str = "rig"
+                          ) -> ExportedTransition | None:
+    """The shipped crossfade of a transition whose runs found no transition (see the module
+    docstring); None if none of its runs ended ``no_transition`` (nothing finished at all)."""
+    from pipeline.export.fallback import fallback_clip
+    from pipeline.jobs import spec_from_json
+    from pipeline.motion import build_problem
+    from pipeline.quality.record import no_transition_record
 
     row = best_no_transition(runs[runs.transition == name])
     if row is None:
-        return False
-    folder = run_dir / "clips" / name
-    for stale in (f"{label}.{fmt}" for label in ("transition", "preview") for fmt in FORMATS):
-        (folder / stale).unlink(missing_ok=True)
-    meta = no_transition_sidecar(row)
-    atomic_write_bytes(folder / "transition.json", (json.dumps(meta, indent=2) + "\n").encode())
-    return True
+        return None
+    problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
+    fb = fallback_clip(problem, name, fps=fps)
+    record = no_transition_record(fb.crossfade, fb.blend)
+    extra = {"status": "no_transition", "reason": row.get("reason", ""), **record}
+    return _write(run_dir, name, row, problem, fb.clip, fb.clamped, formats, bvh_scale, extra,
+                  skeleton)
 
 
 def _specs(run_dir: Path) -> tuple[dict, str]:
@@ -178,9 +188,17 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     skeleton = _check_skeleton(run_dir, skeleton)  # before anything is written
     runs = load_runs(run_dir)
     best, skipped = best_rows(runs)
-    summary = ExportSummary(run_dir, skipped=skipped)
-    for name, _reason in skipped:
-        if _mark_no_transition(run_dir, runs, name):
+    summary = ExportSummary(run_dir)
+    for name, reason in skipped:
+        try:
+            done = _export_no_transition(run_dir, runs, name, specs, formats, fps, bvh_scale,
+                                         skeleton)
+        except PipelineError as exc:  # a missing clip file, ...
+            done, reason = None, f"{reason}; its crossfade failed: {exc}"
+        if done is None:
+            summary.skipped.append((name, reason))
+        else:
+            summary.exported.append(done)
             summary.no_transition.append(name)
     for k, (name, row) in enumerate(best.items()):
         try:
@@ -219,24 +237,45 @@ def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
 def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],
                 fps: float, bvh_scale: float, end: str, skeleton: str = "rig"
                 ) -> ExportedTransition:
-    from pipeline.export.preview import clamp_to_limits, preview_clip
-    from pipeline.export.sidecar import sidecar
+    """Simulate the best run again, measure its clip, and write the clip that ships."""
+    from pipeline.export.fallback import fallback_clip
+    from pipeline.export.preview import clamp_to_limits
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.clipend.clip import transition_clip
+    from pipeline.clipend.clip import clip_of_rollout
+    from pipeline.quality.motion import measure_motion
+    from pipeline.quality.record import SHIPPED_PHYSICS, quality_record, shipped_for
+
+    problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
+    x = np.load(run_dir / row["best_path"], allow_pickle=False)
+    rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
+    result = problem.score(rollout)
+    clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, result, fps=fps,
+                                                    name=name, end=end))
+    motion = measure_motion(problem, rollout, result, clip, end=end)
+    if shipped_for(motion.verdict) == SHIPPED_PHYSICS:
+        record = quality_record(motion)
+    else:  # the physics clip loses: ship the inertialized crossfade of the same length
+        fb = fallback_clip(problem, name, fps=fps, n_frames=clip.n_frames, goal_q=clip.qpos[-1])
+        clip, clamped, record = fb.clip, fb.clamped, quality_record(motion, blend=fb.blend)
+    return _write(run_dir, name, row, problem, clip, clamped, formats, bvh_scale,
+                  {"fitness_replayed": float(result.fitness), **record}, skeleton)
+
+
+def _write(run_dir: Path, name: str, row: dict, problem, clip, clamped: dict, formats,
+           bvh_scale: float, extra: dict, skeleton: str = "rig") -> ExportedTransition:
+    """Write ``clip``, its stitched preview and the sidecar (plus ``extra``) atomically, on
+    the rig or (``skeleton`` "source") on the character's own skeleton."""
+    from pipeline.export.preview import preview_clip
+    from pipeline.export.sidecar import sidecar
     from pipeline.store import atomic_write_bytes
 
-    spec = specs.get(row["run_id"]) or spec_from_json(row["spec_json"])
-    x = np.load(run_dir / row["best_path"], allow_pickle=False)
-    problem = build_problem(spec)
-    clip, clamped = clamp_to_limits(transition_clip(problem, x, fps=fps, name=name,
-                                                       end=end))
     preview, segments = preview_clip(problem, clip)
     on_source = None
     if skeleton == "source":  # the character's own skeleton (on_source.py)
         from pipeline.export.on_source import source_encoder
 
-        on_source = source_encoder(spec, clip, preview, segments,
+        on_source = source_encoder(problem.spec, clip, preview, segments,
                                    names=(str(row["source"]), str(row["target"])))
     folder = run_dir / "clips" / name
     files: dict[str, Path] = {}
@@ -247,14 +286,16 @@ def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple
     for file_name, data in encoded.items():  # every file encoded before any is written
         atomic_write_bytes(folder / file_name, data)
         files[file_name] = folder / file_name
-    meta = sidecar(row, spec, clip, files, clamped=clamped, preview=segments,
+    meta = sidecar(row, problem.spec, clip, files, clamped=clamped, preview=segments,
                    bvh_scale=bvh_scale)
     if on_source:
         meta["skeleton"] = on_source.describe()
+    meta.update(extra)
     files["transition.json"] = folder / "transition.json"
-    atomic_write_bytes(files["transition.json"], (json.dumps(meta, indent=2) + "\n").encode())
+    text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
+    atomic_write_bytes(files["transition.json"], text.encode())
     return ExportedTransition(name, str(row["run_id"]), folder, files,
-                              float(row["best_fitness"]))
+                              float(row["best_fitness"]), str(meta["shipped"]))
 
 
 def _encode(clip, fmt: str, bvh_scale: float) -> bytes:

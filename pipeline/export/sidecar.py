@@ -11,9 +11,10 @@ Keys (all times in seconds, lengths in metres unless named otherwise)::
     clip: {fps, frames, duration, rig, clamped_deg, end}, preview: {source_tail_s, transition_s,
     target_head_s}, files: {kind: file name}, frames: {glb, bvh, bvh_units_per_metre}
 
-plus ``status: "ok"``. A transition that found no transition (``pipeline.motion.run_status``) has
-no clip, and its sidecar is only: schema, package_version, transition, status
-("no_transition"), reason, run_id, sampler, fitness, goal_parts, files ({}).
+plus ``status: "ok"``, and the export adds the quality record (``pipeline.quality.record``):
+verdict, shipped ("physics" | "crossfade"), falls, metrics, self_penetration_bodies, checks. A
+transition that found no transition (``pipeline.motion.run_status``) ships the crossfade: its
+sidecar has the same keys with ``status: "no_transition"`` and its ``reason``.
 
 Infinite sigmas (a switched-off goal) are written as the string "inf", NaN as null.
 """
@@ -74,21 +75,4 @@ def sidecar(row: dict, spec, clip, files: dict[str, Path], *, clamped: dict[str,
         "files": {k: p.name for k, p in files.items()},
         "frames": {**FRAMES, "bvh_units_per_metre": bvh_scale},
         "status": "ok",
-    }
-
-
-def no_transition_sidecar(row: dict) -> dict[str, Any]:
-    """The sidecar of a transition with no clip (``row``: its best ``no_transition`` run)."""
-    return {
-        "schema": SCHEMA,
-        "package_version": pipeline.__version__,
-        "transition": row["transition"],
-        "status": "no_transition",
-        "reason": row.get("reason", ""),
-        "run_id": _num(row.get("run_id")),
-        "sampler": _num(row.get("sampler")),
-        "fitness": _num(row.get("best_fitness")),
-        "goal_parts": {**{p: _num(row.get(f"best_{p}")) for p in _PARTS},
-                       "i_max": _num(row.get("best_i_max")), "t_max": _num(row.get("best_t_max"))},
-        "files": {},
     }

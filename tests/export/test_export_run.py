@@ -9,7 +9,7 @@ import pytest
 
 import pipeline
 from pipeline.cli import main
-from pipeline.clips import Kinematics, heading_of
+from pipeline.clips import Kinematics, heading_of, load_clip
 from pipeline.clips.bvh import load_bvh_clip
 from pipeline.clips.gltf import load_gltf_clip
 from pipeline.export import export_run
@@ -166,7 +166,8 @@ to = "low"
 
 def test_metrics_of_the_exported_clip_equal_the_reports(exported, run_dir):
     from pipeline.clips import load_clip
-    from reports.kinematics import ClipKinematics
+    from pipeline.quality.kinematics import ClipKinematics
+    from pipeline.quality.selfcontact import self_contact
     from reports.transitions import best_runs, build_motion, measure
 
     row = best_runs(load_runs(run_dir), {}, run_dir)["stand-crouch"]
@@ -180,15 +181,17 @@ def test_metrics_of_the_exported_clip_equal_the_reports(exported, run_dir):
     # text's rounding, which a one-frame velocity difference multiplies by 30)
     back = load_bvh_clip(run_dir / "clips" / "stand-crouch" / "transition.bvh")
     assert back.n_frames == len(motion.physics)
-    got = measure(ClipKinematics.of(RIG, back.qpos), 30.0, seams[4], seams[0:2], seams[2:4])
+    got = measure(ClipKinematics.of(RIG, back.qpos), 30.0, seams[4], seams[0:2], seams[2:4],
+                  self_contact(RIG, back.qpos).depth)
     for name, value in motion.metrics["physics"].as_dict().items():
         assert getattr(got, name) == pytest.approx(value, rel=2e-3, abs=1e-3, nan_ok=True), name
 
 
-def test_a_transition_with_no_transition_exports_only_a_marker(tmp_path, capsys,
-                                                              build_run_dir):
+def test_a_transition_with_no_transition_ships_the_inertialized_crossfade(tmp_path, capsys,
+                                                                        build_run_dir):
     """8 samples (K = 2) on stand -> crouch one footstep ahead find nothing above the hard cut:
-    no clip is written (stale ones of an earlier export go), only the marker sidecar."""
+    the export ships the inertialized crossfade in its place (stale files of an earlier export
+    replaced), marked as such, from the source's pose at the leave time to the goal pose."""
     (tmp_path / "m.toml").write_text("""
 name = "none"
 [defaults]
@@ -213,12 +216,34 @@ footsteps = 1
     folder.mkdir(parents=True)
     (folder / "transition.glb").write_bytes(b"stale")
     summary = export_run(run_dir)
-    assert not summary.exported
-    assert summary.skipped == [("stand-crouch", f"no transition: {row.reason}")]
-    assert sorted(p.name for p in folder.iterdir()) == ["transition.json"]
+    assert not summary.skipped and not summary.failed
+    assert summary.no_transition == ["stand-crouch"]
+    [item] = summary.exported
+    assert item.shipped == "crossfade"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "preview.bvh", "preview.glb", "transition.bvh", "transition.glb", "transition.json"]
     meta = json.loads((folder / "transition.json").read_text())
     assert meta["status"] == "no_transition" and meta["reason"] == row.reason
-    assert meta["files"] == {} and meta["run_id"] == row.run_id
+    assert (meta["verdict"], meta["shipped"]) == ("no transition", "crossfade")
+    assert meta["clip"]["end"] == "crossfade (inertialized)" and meta["checks"] == []
+    assert meta["run_id"] == row.run_id
     assert meta["goal_parts"]["t_max"] == pytest.approx(row.best_t_max)
-    assert main(["export", str(run_dir)]) == 1
-    assert "skipped stand-crouch: no transition:" in capsys.readouterr().out
+    blend, cross = meta["metrics"]["blend"], meta["metrics"]["crossfade"]
+    assert blend["end_pose_error"] == pytest.approx(0.0, abs=1e-6)
+    # inertialized: no velocity jump into the clip, unlike the linear crossfade's weight ramp
+    assert blend["seam_in"] < cross["seam_in"]
+    clip = load_gltf_clip(folder / "transition.glb")
+    spec = spec_from_json(row.spec_json)
+    goal = build_problem(spec).goal.state.qpos
+    kin = Kinematics(RIG)
+    source = kin.body_pos(load_clip(spec.source.clip, rig=spec.rig).sample(spec.source.at))
+    target = load_clip(spec.target.clip, rig=spec.rig).sample(spec.target.at)
+    assert clip.n_frames == 16  # 0.5 s at 30 fps
+    assert np.allclose(kin.body_pos(clip.qpos[0]), source, atol=1e-3)
+    assert np.allclose(clip.qpos[-1][7:], target[7:], atol=1e-4)
+    assert np.allclose(clip.qpos[-1][:2], goal[:2], atol=1e-4)
+    graph = json.loads((run_dir / "clips" / "graph.json").read_text())
+    [t] = graph["transitions"]
+    assert (t["name"], t["shipped"], t["status"]) == ("stand-crouch", "crossfade", "no_transition")
+    assert graph["missing"] == []
+    assert main(["export", str(run_dir)]) == 0

@@ -10,7 +10,8 @@ import numpy as np
 import pygltflib
 import pytest
 
-from pipeline.export.library import animation_name, read_graph, set_verdicts
+from pipeline.export.library import RECORD_KEYS, animation_name, read_graph
+from pipeline.quality.record import VERDICTS
 
 NAMES = ["state:stand", "state:crouch", "stand->crouch", "turn"]  # "turn" keeps its own name
 
@@ -74,22 +75,28 @@ def test_graph_json(exported, graph):
         assert t["duration"] == pytest.approx(side["clip"]["duration"], abs=1e-6)
         assert (t["leave_time"], t["enter_time"]) == (side["source"]["leave_time"],
                                                        side["target"]["enter_time"])
-        assert t["fitness"] == side["fitness"] and t["verdict"] is None
+        assert t["fitness"] == side["fitness"]
+        assert {k: t[k] for k in RECORD_KEYS} == {k: side[k] for k in RECORD_KEYS}
 
 
-def test_verdicts_recorded_and_kept_on_re_export(exported, graph, tmp_path):
-    import shutil
-
-    from pipeline.export import export_run
-
-    run_dir = tmp_path / "run"
-    shutil.copytree(exported[0].run_dir, run_dir)
-    assert set_verdicts(run_dir, {"stand-crouch": "physics better"})
-    assert read_graph(run_dir)["transitions"][0]["verdict"] in ("physics better", None)
-    export_run(run_dir, formats=["glb"])
-    after = {t["name"]: t["verdict"] for t in read_graph(run_dir)["transitions"]}
-    assert after == {"stand-crouch": "physics better", "turn": None}
-    assert not set_verdicts(tmp_path, {"x": "y"}), "no graph.json: nothing to record"
+def test_export_alone_writes_every_verdict_its_checks_and_the_shipped_clip(graph):
+    """No report has run: graph.json already says which clip ships and why."""
+    for t in graph["transitions"]:
+        assert t["verdict"] in VERDICTS and t["shipped"] in ("physics", "crossfade")
+        assert t["shipped"] == ("physics" if t["verdict"] in ("physics better", "mixed")
+                                else "crossfade")
+        assert set(t["metrics"]) >= {"unblended", "exported", "crossfade"}
+        for m in t["metrics"].values():
+            assert {"foot_sliding", "ground_penetration", "self_penetration",
+                    "seam_out"} <= set(m)
+        names = {c["name"] for c in t["checks"]}
+        assert {"foot sliding", "ground penetration", "jump into target", "falls",
+                "jerk added by the end"} <= names
+        for c in t["checks"]:
+            assert set(c) == {"name", "value", "limit", "ok"}
+            if c["value"] is not None and c["limit"] is not None:
+                assert c["ok"] == (c["value"] <= c["limit"])
+        assert (t["verdict"] == "physics better") == all(c["ok"] for c in t["checks"])
 
 
 def test_library_validates(library, validator):

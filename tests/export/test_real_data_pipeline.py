@@ -3,7 +3,7 @@ states taken from RobotExpressive (Idle -> Sitting, via a user bone map in the m
 the CMU walk (-> the built-in crouch); `run` exports at the end; the GLBs validate and the
 BVHs read back. The walk moves, so CMU -> crouch runs with the moving defaults
 (pipeline.defaults); Idle -> Sitting at 0.4 s (settled on its seat) is still; a transition
-that ends ``no_transition`` exports only its marker."""
+that ends ``no_transition`` ships the inertialized crossfade, marked as such."""
 
 from __future__ import annotations
 
@@ -95,7 +95,7 @@ def test_run_exports_every_transition(real_run):
     assert robot["source"]["clip"].endswith("RobotExpressive.glb#Idle")
 
 
-def test_a_no_transition_exports_only_its_marker(real_run):
+def test_a_no_transition_ships_the_crossfade(real_run):
     from pipeline.store import load_runs
 
     runs = load_runs(real_run).set_index("transition")
@@ -103,9 +103,11 @@ def test_a_no_transition_exports_only_its_marker(real_run):
         row = runs.loc[name]
         assert row.status == "no_transition"
         folder = real_run / "clips" / name
-        assert sorted(p.name for p in folder.iterdir()) == ["transition.json"]
+        assert {"transition.json", "transition.glb", "transition.bvh"} <= \
+            {p.name for p in folder.iterdir()}
         meta = json.loads((folder / "transition.json").read_text())
         assert meta["status"] == "no_transition" and meta["reason"] == row.reason
+        assert meta["shipped"] == "crossfade" and meta["verdict"] == "no transition"
 
 
 def test_real_data_glbs_validate(real_run, validator):

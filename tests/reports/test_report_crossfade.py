@@ -1,4 +1,4 @@
-"""The crossfade baseline on hand-made clips, and its metrics (reports.crossfade)."""
+"""The crossfade baseline on hand-made clips, and its metrics (pipeline.quality.crossfade)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import pytest
 
 from pipeline.clips import Clip, load_clip
 from pipeline.rig import load_rig
-from reports.crossfade import Placement, blend_pose, crossfade_frames, heading, quat_mul
-from reports.kinematics import ClipKinematics
-from reports.metrics import foot_sliding, ground_penetration, seam_velocity_jump
+from pipeline.quality.crossfade import Placement, blend_pose, crossfade_frames, heading, quat_mul
+from pipeline.quality.kinematics import ClipKinematics
+from pipeline.quality.metrics import foot_sliding, ground_penetration, seam_velocity_jump
 
 FPS = 30.0
 

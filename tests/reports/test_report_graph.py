@@ -130,12 +130,19 @@ def test_every_transition_page_has_its_card_curves_and_working_links(graph_repor
     assert any("clips" in a.get("href", "") for t, a in Tags(pages[0].read_text()).tags)
 
 
-def test_the_verdicts_field_of_graph_json_is_written_by_the_report(graph_report):
+def test_the_report_shows_the_verdicts_the_export_recorded_in_graph_json(graph_report):
     from pipeline.export.library import read_graph
 
+    from pipeline.store import load_runs
+
     graph = read_graph(graph_report[0])
-    assert len(graph["transitions"]) == _n_ok(graph_report[0])
-    assert all("verdict" in t for t in graph["transitions"])
+    runs = load_runs(graph_report[0])
+    shipped = set(runs.transition[runs.status.isin(["ok", "no_transition"])])
+    assert {t["name"] for t in graph["transitions"]} == shipped
+    html = graph_report[1].read_text()
+    for t in graph["transitions"]:
+        assert t["verdict"] and t["shipped"] in ("physics", "crossfade")
+        assert f'data-transition="{t["name"]}" data-verdict="{t["verdict"]}"' in html
 
 
 def test_fitness_colours_get_darker_with_fitness():

@@ -1,4 +1,4 @@
-"""Motion metrics on hand-made clips with known answers (reports.metrics)."""
+"""Motion metrics on hand-made clips with known answers (pipeline.quality.metrics)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 
 from pipeline.clips import load_clip
 from pipeline.rig import load_rig
-from reports.kinematics import ClipKinematics
-from reports.metrics import (
+from pipeline.quality.kinematics import ClipKinematics
+from pipeline.quality.metrics import (
     clip_metrics, end_pose_error, foot_sliding, ground_penetration, mean_squared_jerk,
     seam_velocity_jump,
 )

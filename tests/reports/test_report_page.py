@@ -105,7 +105,8 @@ def report(tiny_run) -> tuple[Path, str, str]:
 
 
 CHROMIUM = Path("/usr/bin/chromium")
-METRICS = ("foot_sliding", "ground_penetration", "end_pose_error", "seam_in", "seam_out", "jerk")
+METRICS = ("foot_sliding", "ground_penetration", "self_penetration", "end_pose_error", "seam_in",
+           "seam_out", "jerk")
 VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
         "track", "wbr", "path", "rect", "circle", "use", "stop", "line", "polyline", "polygon",
         "ellipse"}

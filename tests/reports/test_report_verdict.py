@@ -1,12 +1,13 @@
 """Which clip to ship: the shipping targets (docs/design.md#shipping-verdict) on hand-made metrics
-(reports.verdict)."""
+(pipeline.quality.verdict)."""
 
 import math
 
 import pytest
 
-from reports.metrics import ClipMetrics
-from reports.verdict import (CROSSFADE_BETTER, MIXED, PHYSICS_BETTER, checks, ratio, verdict)
+from pipeline.quality.metrics import ClipMetrics
+from pipeline.quality.verdict import (CROSSFADE_BETTER, MIXED, PHYSICS_BETTER, checks, ratio,
+                                      verdict)
 
 
 def metrics(slide=0.1, pen=0.001, end=0.0, seam_in=0.1, seam_out=0.1, jerk=1000.0):

@@ -1,9 +1,9 @@
 """Which clip to ship: the shipping targets (docs/design.md#shipping-verdict) checked on a
 transition's metrics.
 
-Pure functions on ``ClipMetrics`` (``reports.metrics``): ``physics`` is the clip as exported
-(after its end treatment), ``crossfade`` the crossfade of the same length, ``unblended`` the
-simulated motion before any end treatment. The targets (every one must hold to ship physics):
+Pure functions on ``ClipMetrics`` (``pipeline.quality.metrics``): ``physics`` is the clip as
+exported (after its end treatment), ``crossfade`` the crossfade of the same length,
+``unblended`` the simulated motion before any end treatment. The targets (every one must hold to ship physics):
 
 - foot sliding <= 1/3 of the crossfade's, or <= ``SLIDE_FLOOR`` where the crossfade itself
   hardly slides;
@@ -12,12 +12,14 @@ simulated motion before any end treatment. The targets (every one must hold to s
 - end-pose error at the last frame 0 (``END_POSE_TOL``);
 - the end treatment adds at most 20 % to the unblended motion's foot sliding and jerk;
 - a real motion: a clip of one frame (the best trajectory cut at its first frame) is a hard
-  cut, never shippable as a transition.
+  cut, never shippable as a transition;
+- no fall: a simulated clip that falls before the cut (``pipeline.motion.falls``) is never
+  shipped as physics.
 
 Verdict: ``physics better`` when every target holds; ``crossfade better`` when the physics
-clip is no better than the crossfade on any of foot sliding, penetration and the jump into
-the target; ``mixed`` otherwise. Jerk is not compared with the crossfade: a linear blend of two
-smooth clips has almost none, whatever it looks like.
+clip falls, is a hard cut, or is no better than the crossfade on any of foot sliding,
+penetration and the jump into the target; ``mixed`` otherwise. Jerk is not compared with the
+crossfade: a linear blend of two smooth clips has almost none, whatever it looks like.
 """
 
 from __future__ import annotations
@@ -58,9 +60,11 @@ def ratio(a: float, b: float) -> float:
     return a / b
 
 
-def checks(physics, crossfade, unblended=None, *, n_frames: int | None = None) -> list[Check]:
+def checks(physics, crossfade, unblended=None, *, n_frames: int | None = None,
+           fell: bool | None = None) -> list[Check]:
     """Every shipping target (docs/design.md#shipping-verdict) on the metrics of the exported
-    physics clip (``n_frames``: its length in frames, when known: 1 is a hard cut)."""
+    physics clip (``n_frames``: its length in frames, when known: 1 is a hard cut; ``fell``:
+    whether the simulated clip falls, when known)."""
     out = [
         _check("foot sliding", physics.foot_sliding,
                max(crossfade.foot_sliding / 3.0, SLIDE_FLOOR)
@@ -75,13 +79,16 @@ def checks(physics, crossfade, unblended=None, *, n_frames: int | None = None) -
         out.append(_check("jerk added by the end", physics.jerk, ADDED_MAX * unblended.jerk))
     if n_frames is not None:
         out.append(_check("hard cut (frames)", -float(n_frames), -2.0))
+    if fell is not None:
+        out.append(_check("falls", float(bool(fell)), 0.0))
     return out
 
 
-def verdict(physics, crossfade, unblended=None, *, n_frames: int | None = None) -> str:
+def verdict(physics, crossfade, unblended=None, *, n_frames: int | None = None,
+            fell: bool | None = None) -> str:
     """``physics better`` / ``crossfade better`` / ``mixed`` (module docstring)."""
-    if n_frames is not None and n_frames < 2:
-        return CROSSFADE_BETTER  # a hard cut: the crossfade at least blends
+    if (n_frames is not None and n_frames < 2) or fell:
+        return CROSSFADE_BETTER  # a hard cut or a fall: the crossfade at least blends
     if all(c.ok for c in checks(physics, crossfade, unblended, n_frames=n_frames)):
         return PHYSICS_BETTER
     pairs = [(physics.foot_sliding, crossfade.foot_sliding),

@@ -1,8 +1,9 @@
 """Motion-quality metrics of a clip, the same for the physics clip and the crossfade
 (``docs/report.md``, "Motion metrics").
 
-Pure functions on arrays (no MuJoCo, no files); ``reports.kinematics`` turns a clip into the
-arrays. Conventions: world frame, Z up, metres, seconds; ``fps`` is the clip's frame rate (Hz).
+Pure functions on arrays (no MuJoCo, no files); ``pipeline.quality.kinematics`` turns a clip
+into the arrays. Conventions: world frame, Z up, metres, seconds; ``fps`` is the clip's frame
+rate (Hz).
 
 - foot sliding (m/s): how fast the part of a foot that rests on the ground moves horizontally.
   For every foot and every frame interval in which at least one of the foot's box corners is
@@ -10,6 +11,8 @@ arrays. Conventions: world frame, Z up, metres, seconds; ``fps`` is the clip's f
   horizontal speed among those corners (a foot rolling over its toe edge pivots on a corner that
   does not move, so rolling is not sliding); the metric is the mean over all such intervals.
 - ground penetration (m): the largest depth below z = 0 reached by any geometry of the body.
+- self-penetration (m): the largest depth to which two body parts that are not joined (not the
+  same body, not parent and child) pass into each other (``pipeline.quality.selfcontact``).
 - end-pose error (m): mean over bones of |(p_j - p_root) - (e_j - e_root)| at the last frame:
   the pose shape, as the pose goal measures it (eq. 8.4, unweighted, not squared).
 - velocity jump at a seam (m/s): mean over bones of |v_after - v_before|, each a one-frame
@@ -109,6 +112,7 @@ class ClipMetrics:
     seam_in: float
     seam_out: float
     jerk: float
+    self_penetration: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -118,6 +122,7 @@ class ClipMetrics:
 METRIC_ROWS: tuple[tuple[str, str, str, str], ...] = (
     ("foot_sliding", "Foot sliding", "m/s", "{:.3f}"),
     ("ground_penetration", "Ground penetration", "m", "{:.3f}"),
+    ("self_penetration", "Self-penetration", "m", "{:.3f}"),
     ("end_pose_error", "End-pose error", "m", "{:.3f}"),
     ("seam_in", "Velocity jump, source → clip", "m/s", "{:.2f}"),
     ("seam_out", "Velocity jump, clip → target", "m/s", "{:.2f}"),
@@ -127,12 +132,14 @@ METRIC_ROWS: tuple[tuple[str, str, str, str], ...] = (
 
 def clip_metrics(*, body_pos: np.ndarray, foot_points: np.ndarray, lowest_z: np.ndarray,
                  fps: float, end_body_pos: np.ndarray, goal_body_pos: np.ndarray,
-                 before: np.ndarray, after: np.ndarray) -> ClipMetrics:
+                 before: np.ndarray, after: np.ndarray,
+                 self_depth: np.ndarray | None = None) -> ClipMetrics:
     """Every metric of a clip from its kinematics.
 
     body_pos (F, B, 3); foot_points (F, feet, P, 3); lowest_z (F,); end_body_pos (B, 3) the pose
     measured for the end-pose error; goal_body_pos (B, 3); before (2, B, 3) the source's last two
-    frames before the clip; after (2, B, 3) the target's first two frames after it. A one-frame
+    frames before the clip; after (2, B, 3) the target's first two frames after it; self_depth
+    (F,) each frame's deepest self-overlap (m; None: not measured, NaN). A one-frame
     clip is a cut: both seams measure the source's velocity against the target's.
     """
     body_pos = np.asarray(body_pos, float)
@@ -147,4 +154,6 @@ def clip_metrics(*, body_pos: np.ndarray, foot_points: np.ndarray, lowest_z: np.
         seam_in=seam_velocity_jump(before, first, fps),
         seam_out=seam_velocity_jump(last, after, fps),
         jerk=mean_squared_jerk(body_pos, fps),
+        self_penetration=(float(np.max(self_depth)) if self_depth is not None
+                          and np.size(self_depth) else math.nan),
     )
