@@ -93,11 +93,11 @@ def measure_motion(problem, rollout, result, clip, *, end: str,
 
     end: the end treatment the clip was made with; context_s: source tail / target head (s).
     """
-    from pipeline.clips import Clip
-    from pipeline.clipend.inertialize import sim_frames
-    from pipeline.motion.falls import rollout_fall
-    from pipeline.clipend.leg_ik import solver_for
     from pipeline.clipend.clip import simulated_frames
+    from pipeline.clipend.inertialize import sim_frames
+    from pipeline.clipend.leg_ik import solver_for
+    from pipeline.clips import Clip
+    from pipeline.motion.falls import rollout_fall
 
     spec, fps = problem.spec, clip.fps
     i_max = result.i_max if result.ok else 0
