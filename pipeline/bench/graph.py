@@ -14,6 +14,16 @@ every worker on a core of its own.
 ``--export`` / ``--report`` also write the library and the report and print the page size.
 The last line is one JSON object (``transitions``, ``evals_per_s``, ``idle_share``,
 ``projected_full_h``, ...).
+
+``--full`` runs the manifest at its full budget (scale 1) into a run directory that is kept
+and resumes (``--out``, default ``runs/bench-graph-full-<manifest name>``: the same command
+again after an interruption goes on where it stopped), exports it, and prints the verdict
+tally of ``clips/graph.json`` (``pipeline.bench.verdicts``); its last line is one JSON object
+``{"transitions", "physics_better", "mixed", "crossfade_better", "no_transition", "failed",
+"misses": {check: count}, "evals", "wall_s"}``: ``evals`` the evaluations of every run in the
+directory, ``wall_s`` this command's wall time (run and export; a resumed run counts only
+this session). ``--verdicts`` prints the same tally (and its JSON as the last line, instead of
+the projection's) after a reduced-scale run.
 """
 
 from __future__ import annotations
@@ -33,7 +43,8 @@ from pipeline.paths import manifests_dir
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--manifest", default=str(manifests_dir() / "studio-graph.toml"),
                         help="the graph (default: manifests/studio-graph.toml)")
-    add_scale_arguments(parser, scale_default=0.05,
+    # None: 0.05, or 1 with --full (which takes no other scale)
+    add_scale_arguments(parser, scale_default=None,
                         scale_help="scale budgets, random samples and repeats (default 0.05)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="CPUs of the embedded Ray (default: all cores)")
@@ -43,6 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep the run directory here (default: a temporary one, removed)")
     parser.add_argument("--export", action="store_true", help="also export clips + library")
     parser.add_argument("--report", action="store_true", help="also render the report")
+    parser.add_argument("--full", action="store_true",
+                        help="the full budget into a resumable run directory (default "
+                             "runs/bench-graph-full-<name>), exported; last line: the verdicts")
+    parser.add_argument("--verdicts", action="store_true",
+                        help="export and print the verdict tally as the last line")
 
 
 def measure(manifest, out: Path, *, workers: int | None, address: str | None) -> dict:
@@ -89,11 +105,64 @@ def _post(out: Path, args: argparse.Namespace, result: dict) -> None:
               f"in {result['report_s']:.1f} s")
 
 
+def verdict_result(out: Path, t0: float) -> dict:
+    """Export ``out`` and tally its verdicts (``pipeline.bench.verdicts``), with ``evals`` (all
+    runs' evaluations in ``out``) and ``wall_s`` (since ``t0``, ``time.perf_counter``)."""
+    from pipeline.bench.verdicts import describe, graph_tally
+    from pipeline.export import export_run
+    from pipeline.store import load_runs
+
+    t1 = time.perf_counter()
+    summary = export_run(out)
+    print(f"export: {len(summary.exported)} transitions in {time.perf_counter() - t1:.1f} s, "
+          f"{sum(e.shipped == 'crossfade' for e in summary.exported)} of them ship the "
+          "crossfade" + (f", {len(summary.failed)} failed" if summary.failed else ""))
+    result = graph_tally(out)
+    for line in describe(result):
+        print(line)
+    result["evals"] = int(load_runs(out)["evaluations"].sum())
+    result["wall_s"] = round(time.perf_counter() - t0, 1)
+    return result
+
+
+def run_full(args: argparse.Namespace) -> int:
+    """``--full``: the manifest at its full budget, resumable, exported, verdicts tallied."""
+    from pipeline.jobs import expand, summarize
+    from pipeline.manifest import load_manifest
+    from pipeline.runner import run_manifest
+
+    if (args.scale not in (None, 1.0) or args.budget_scale != 1.0
+            or args.repeats is not None):
+        print("error: --full runs the manifest at its full budget; leave out --scale, "
+              "--budget-scale and --repeats")
+        return 2
+    manifest = load_manifest(args.manifest)
+    out = Path(args.out or f"runs/bench-graph-full-{manifest.name}")
+    t0 = time.perf_counter()
+    print(f"{manifest.name} at its full budget: {len(manifest.transitions)} transitions, "
+          f"{summarize(expand(manifest)).evaluations:,} evaluations -> {out} (resumable)",
+          flush=True)
+    summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
+                           progress_fn=progress_printer())
+    if summary.interrupted:
+        print(f"interrupted: run the same command again to resume {out}")
+        return 130
+    print(f"runs: {summary.runs_done} done, {summary.runs_skipped} already done, "
+          f"{summary.runs_failed} failed; {summary.evaluations:,} evaluations in "
+          f"{summary.wall_s:.0f} s")
+    print(json.dumps(verdict_result(out, t0)))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from pipeline.commands.validate import format_duration
     from pipeline.jobs import expand, summarize
     from pipeline.manifest import load_manifest
 
+    if args.full:
+        return run_full(args)
+    args.scale = 0.05 if args.scale is None else args.scale
+    t0 = time.perf_counter()
     manifest = load_manifest(args.manifest, **scale_options(args))
     full = summarize(expand(load_manifest(args.manifest)))
     tmp = None if args.out else tempfile.mkdtemp(prefix="bench-graph-")
@@ -120,9 +189,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"  with both cores to itself ({1000 * r['cpu_s_per_eval']:.1f} ms CPU per "
               f"evaluation, as measured): {format_duration(cpu_projected)} "
               f"= {r['projected_full_h_cpu']:.2f} h")
-        _post(out, args, r)
+        if args.verdicts:
+            tallied = verdict_result(out, t0)
+        else:
+            _post(out, args, r)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+    if args.verdicts:
+        print(json.dumps(tallied))
+        return 0
     print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in r.items()}))
     return 0
