@@ -93,8 +93,7 @@ def measure_motion(problem, rollout, result, clip, *, end: str,
 
     end: the end treatment the clip was made with; context_s: source tail / target head (s).
     """
-    from pipeline.clipend.clip import simulated_frames
-    from pipeline.clipend.inertialize import sim_frames
+    from pipeline.clipend.frames import sim_frames, simulated_frames
     from pipeline.clipend.leg_ik import solver_for
     from pipeline.clips import Clip
     from pipeline.motion.falls import rollout_fall
