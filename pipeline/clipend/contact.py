@@ -1,7 +1,8 @@
 """Which feet stand on the ground, and the corner a standing foot turns about.
 
 One contact height for the whole project: the end of a clip holds the feet within it, and the
-report's foot-sliding metric (``pipeline.quality.metrics``) counts the corners within it as grounded.
+report's foot-sliding metric (``pipeline.quality.metrics``) counts the corners within it as
+grounded.
 Positions in m (world frame, Z up).
 """
 

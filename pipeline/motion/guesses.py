@@ -5,11 +5,11 @@ the start pose to the end pose, which ignores the source's momentum.
 
 ``crossfade``: the joint angles of the crossfade a user would otherwise ship (the source clip
 keeps playing from its leave time while it blends into the target clip, which plays into its
-enter time; ``pipeline.quality.crossfade``), with the blend held off for ``delay`` seconds (the source
-just continues: a step in progress is finished) and then ramped over ``blend`` seconds with a
-smoothstep weight (no velocity jump at either end). The K control points sit at equal spacing
-over delay + blend, each holding the crossfade's angles ``lead`` seconds ahead of its time
-(servos lag their targets); the torque limits are ``torque`` times the maximum.
+enter time; ``pipeline.quality.crossfade``), with the blend held off for ``delay`` seconds
+(the source just continues: a step in progress is finished) and then ramped over ``blend``
+seconds with a smoothstep weight (no velocity jump at either end). The K control points sit at
+equal spacing over delay + blend, each holding the crossfade's angles ``lead`` seconds ahead of
+its time (servos lag their targets); the torque limits are ``torque`` times the maximum.
 """
 
 from __future__ import annotations

@@ -7,9 +7,10 @@ rate (Hz).
 
 - foot sliding (m/s): how fast the part of a foot that rests on the ground moves horizontally.
   For every foot and every frame interval in which at least one of the foot's box corners is
-  within ``CONTACT_HEIGHT`` (2 cm, ``pipeline.clipend.contact``) of the ground at both ends, the speed is the smallest
-  horizontal speed among those corners (a foot rolling over its toe edge pivots on a corner that
-  does not move, so rolling is not sliding); the metric is the mean over all such intervals.
+  within ``CONTACT_HEIGHT`` (2 cm, ``pipeline.clipend.contact``) of the ground at both ends,
+  the speed is the smallest horizontal speed among those corners (a foot rolling over its toe
+  edge pivots on a corner that does not move, so rolling is not sliding); the metric is the
+  mean over all such intervals.
 - ground penetration (m): the largest depth below z = 0 reached by any geometry of the body.
 - self-penetration (m): the largest depth to which two body parts that are not joined (not the
   same body, not parent and child) pass into each other (``pipeline.quality.selfcontact``).

@@ -103,7 +103,7 @@ def measure_motion(problem, rollout, result, clip, *, end: str,
     sim = Clip("sim", spec.rig, 1.0 / problem.frame_dt, rollout.qpos[: i_max + 1])
     unblended = sim_frames(solver_for(spec.rig).model, sim, simulated_frames(sim, fps)[0])[0]
     src, tgt = state_clips(spec)
-    # the physics clip ends on the target's first frame where it anchored it (pipeline/clipend/clip.py);
+    # the physics clip ends on the target's first frame where it anchored it (clipend.clip);
     # the crossfade and the target's continuation are placed the same way, so all share one end
     goal_q = np.asarray(clip.qpos[-1])
     place = Placement.between(tgt.sample(spec.target.at), goal_q)

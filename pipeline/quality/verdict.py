@@ -3,7 +3,8 @@ transition's metrics.
 
 Pure functions on ``ClipMetrics`` (``pipeline.quality.metrics``): ``physics`` is the clip as
 exported (after its end treatment), ``crossfade`` the crossfade of the same length,
-``unblended`` the simulated motion before any end treatment. The targets (every one must hold to ship physics):
+``unblended`` the simulated motion before any end treatment. The targets (every one must hold
+to ship physics):
 
 - foot sliding <= 1/3 of the crossfade's, or <= ``SLIDE_FLOOR`` where the crossfade itself
   hardly slides;
