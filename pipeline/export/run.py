@@ -58,18 +58,20 @@ class ExportedTransition:
 @dataclass
 class ExportSummary:
     """What ``export_run`` wrote; ``skipped`` lists (transition, reason) for transitions with
-    no ok run or whose export failed (e.g. a clip file that moved since the run)."""
+    no ok run or whose export failed (e.g. a clip file that moved since the run);
+    ``no_transition`` names the exported transitions whose runs found no transition (they ship
+    the crossfade)."""
 
     run_dir: Path
     exported: list[ExportedTransition] = field(default_factory=list)
     skipped: list[tuple[str, str]] = field(default_factory=list)
     library: Path | None = None  # clips/library.glb (with clips/graph.json), when GLB is asked
-    no_transition: list[str] = field(default_factory=list)  # skipped: runs found no transition
+    no_transition: list[str] = field(default_factory=list)  # runs found no transition
 
     @property
     def failed(self) -> list[tuple[str, str]]:
-        """The skipped transitions that are failures: all but those whose runs found no
-        transition (a recorded outcome, not a failed export)."""
+        """The skipped transitions that are failures (a transition whose runs found no
+        transition is a recorded outcome, exported with its crossfade, never one of them)."""
         return [(n, r) for n, r in self.skipped if n not in self.no_transition]
 
 
