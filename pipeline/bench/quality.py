@@ -12,7 +12,8 @@ nothing).
 
 Last line: one JSON object, per transition and ``worst`` (the largest over transitions):
 ``foot_sliding``, ``foot_sliding_crossfade`` (m/s), ``foot_sliding_ratio`` (exported physics
-/ crossfade), ``penetration_m``, ``seam_out``, ``seam_out_crossfade`` (m/s), ``seam_out_ratio``,
+/ crossfade), ``penetration_m``, ``self_penetration_m`` (the deepest overlap of two body parts
+that are not joined), ``seam_out``, ``seam_out_crossfade`` (m/s), ``seam_out_ratio``,
 ``end_pose_error_m`` (at the last frame), ``jerk_ratio_vs_unblended``. NaN (no grounded foot,
 no ok run) is written as null.
 """
@@ -26,7 +27,7 @@ import math
 from pathlib import Path
 
 KEYS = ("foot_sliding", "foot_sliding_crossfade", "foot_sliding_ratio", "penetration_m",
-        "seam_out", "seam_out_crossfade", "seam_out_ratio", "end_pose_error_m",
+        "self_penetration_m", "seam_out", "seam_out_crossfade", "seam_out_ratio", "end_pose_error_m",
         "jerk_ratio_vs_unblended")
 QUICK = {"samples": 16, "random_samples": 8, "batch_size": 8}
 
@@ -145,7 +146,8 @@ def transition_numbers(motion) -> dict[str, float]:
     p, c, u = (motion.metrics[k] for k in ("physics", "crossfade", "unblended"))
     return {"foot_sliding": p.foot_sliding, "foot_sliding_crossfade": c.foot_sliding,
             "foot_sliding_ratio": _ratio(p.foot_sliding, c.foot_sliding),
-            "penetration_m": p.ground_penetration, "seam_out": p.seam_out,
+            "penetration_m": p.ground_penetration, "self_penetration_m": p.self_penetration,
+            "seam_out": p.seam_out,
             "seam_out_crossfade": c.seam_out, "seam_out_ratio": _ratio(p.seam_out, c.seam_out),
             "end_pose_error_m": p.end_pose_error,
             "jerk_ratio_vs_unblended": _ratio(p.jerk, u.jerk)}
