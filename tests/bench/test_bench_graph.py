@@ -39,8 +39,9 @@ def test_bench_graph_prints_the_projection(tmp_path, capsys):
     (tmp_path / "g.toml").write_text(GRAPH)
     code = main(["bench", "graph", "--manifest", str(tmp_path / "g.toml"), "--scale", "0.5",
                  "--workers", "2", "--out", str(tmp_path / "out")])
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert code == 0
+    captured = capsys.readouterr()
+    lines = captured.out.strip().splitlines()
+    assert code == 0, captured.out[-2000:] + captured.err[-2000:]
     result = json.loads(lines[-1])
     assert result["transitions"] == 6 and result["evaluations"] == 6 * 20
     assert result["full_evaluations"] == 6 * 40
