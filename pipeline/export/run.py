@@ -261,7 +261,12 @@ def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple
         fb = fallback_clip(problem, name, fps=fps, n_frames=clip.n_frames, goal_q=clip.qpos[-1])
         clip, clamped, record = fb.clip, fb.clamped, quality_record(motion, blend=fb.blend)
     return _write(run_dir, name, row, problem, clip, clamped, formats, bvh_scale,
-                  {"fitness_replayed": float(result.fitness), **record}, skeleton)
+                  {"fitness_replayed": _finite(result.fitness), **record}, skeleton)
+
+
+def _finite(v) -> float | None:
+    """A JSON-safe number: None for NaN or inf."""
+    return float(v) if math.isfinite(float(v)) else None
 
 
 def _write(run_dir: Path, name: str, row: dict, problem, clip, clamped: dict, formats,
