@@ -20,14 +20,16 @@ def test_quick_bench_prints_every_transition_and_the_json_keys(tmp_path, capsys)
     with_clip = []
     for name in names:
         assert any(line.startswith(f"== {name}:") for line in text)
-        if (out / "clips" / name / "transition.glb").is_file():
+        side = out / "clips" / name / "transition.json"
+        # an ok run's clip (a no_transition one ships only the crossfade: nothing to measure)
+        if side.is_file() and json.loads(side.read_text())["status"] == "ok":
             with_clip.append(name)
             # measured: the exported clip ends exactly on the goal pose, and the numbers
             # that need no grounded foot are there
             assert result[name]["end_pose_error_m"] < 1e-6
             assert result[name]["penetration_m"] >= 0.0
             assert result[name]["jerk_ratio_vs_unblended"] > 0.0
-        else:  # no clip (no ok run): nothing measured
+        else:  # no physics clip (no ok run): nothing measured
             assert set(result[name].values()) == {None}
     assert with_clip, "no transition exported a clip: the bench measured nothing"
     assert result["worst"]["end_pose_error_m"] == max(result[n]["end_pose_error_m"]
