@@ -193,9 +193,14 @@ def test_cmu_transition_is_bvh_on_the_cmu_hierarchy(cmu_run):
     from pipeline.clips.retarget import rig_skeleton
 
     sk = rig_skeleton(back.rig)
+    # the carried excess of a clamped bone follows the blend weight of the source -> target
+    # poses: a physics clip's end follows it to 0.012 rad; an inertialized crossfade (shipped
+    # where this tiny budget's physics clip loses) has a decaying offset instead: 0.015 rad
+    meta = json.loads((path.parent / "transition.json").read_text())
+    carried = 0.012 if meta["shipped"] == "physics" else 0.02
     for b, name in enumerate(sk.names[1:], 1):
         err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
-        assert err < (0.012 if _below(sk, b, clamped) else 1e-3), (name, err)
+        assert err < (carried if _below(sk, b, clamped) else 1e-3), (name, err)
 
 
 def test_cmu_transition_reads_in_bvhio(cmu_run):
