@@ -21,7 +21,14 @@ Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_S
   sigmas; ``Sigmas()`` and a bare ``TransitionSpec`` are this case's, a test keeps them so);
 - ``out of motion``: the source moves, the target does not (walk -> crouch): the balance
   layer, the crossfade guess, sigma_J for footsteps, a tighter pose goal sigma_P and the
-  foot-slip goal sigma_S;
+  foot-slip goal sigma_S, no root goal (at the leave position it asks a walker to stop dead)
+  and the tracked tail (the body joins the target clip);
+- ``out of an in-place cycle``: the source moves by its feet but its root does not travel (a
+  walk or run cycle authored in place, RobotExpressive's Walking and Running): as out of
+  motion, but the root goal at the leave position (where such a cycle stays) and no tail.
+  Measured at 1000 samples x 2 seeds on the robot's Walking/Running -> stand, crouch, Idle
+  (12 runs): with no root goal and the tail, 6 of 12 best clips fell; with the root goal and
+  no tail, 2 (``docs/moving.md``);
 - ``into motion``: the target moves (crouch -> walk): the layer, the crossfade guess and
   sigma_J for footsteps, but the still pose goal and no foot-slip goal.
 
@@ -74,7 +81,8 @@ FOOTSTEP = 0.4  # m, one footstep (``footsteps = N`` goals)
 MOVING_SPEED = 0.25  # m/s, the motion speed (moving.state_speed) above which a state moves
 
 STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
-CASES = (STILL, OUT_OF_MOTION, INTO_MOTION)
+OUT_OF_PLACE_CYCLE = "out of an in-place cycle"  # the source moves, its root does not travel
+CASES = (STILL, OUT_OF_MOTION, OUT_OF_PLACE_CYCLE, INTO_MOTION)
 AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
 AUTO_SETTINGS = ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
 SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
@@ -98,6 +106,8 @@ DEFAULTS: dict[str, CaseDefaults] = {
     STILL: CaseDefaults(_STILL_SIGMAS, None, None),
     OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=math.inf, V=0.4, J=1000.0, D=1.0, S=0.3),
                                 BalanceGains(), CrossfadeGuess(), TrackedTail()),
+    OUT_OF_PLACE_CYCLE: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
+                                     BalanceGains(), CrossfadeGuess()),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
                               BalanceGains(), CrossfadeGuess()),
 }
@@ -113,6 +123,7 @@ class Motion:
     source_speed: float
     target_speed: float
     threshold: float = MOVING_SPEED
+    source_root_speed: float | None = None  # m/s, the source root's travel (None: not measured)
 
     @property
     def moves(self) -> bool:
@@ -121,7 +132,9 @@ class Motion:
 
     def why(self, source: str = "source", target: str = "target") -> str:
         """'out of motion (walk 1.18 m/s > 0.25 m/s, crouch 0.00 m/s <= 0.25 m/s)'."""
-        return f"{self.case} ({_compare(source, self.source_speed, self.threshold)}, " \
+        root = "" if self.case != OUT_OF_PLACE_CYCLE else \
+            f", its root {self.source_root_speed:.2f} m/s <= {self.threshold:g} m/s"
+        return f"{self.case} ({_compare(source, self.source_speed, self.threshold)}{root}, " \
                f"{_compare(target, self.target_speed, self.threshold)})"
 
 
@@ -130,11 +143,14 @@ def _compare(name: str, speed: float, threshold: float) -> str:
     return f"{name} {speed:.2f} m/s {op} {threshold:g} m/s"
 
 
-def case_of(source_moves: bool, target_moves: bool) -> str:
-    """The case of a transition whose source / target state moves (or not)."""
+def case_of(source_moves: bool, target_moves: bool, source_travels: bool = True) -> str:
+    """The case of a transition whose source / target state moves (or not), and whose moving
+    source's root travels (a walk) or stays in place (an in-place walk cycle)."""
     if target_moves:
         return INTO_MOTION
-    return OUT_OF_MOTION if source_moves else STILL
+    if not source_moves:
+        return STILL
+    return OUT_OF_MOTION if source_travels else OUT_OF_PLACE_CYCLE
 
 
 def classify(rig: str, source, target) -> Motion:
@@ -144,16 +160,17 @@ def classify(rig: str, source, target) -> Motion:
     manifest ``StateDef``). A clip that cannot be loaded raises a
     ConfigError whose ``field`` is "source" or "target".
     """
-    speeds = [_speed(rig, s, end)
-              for s, end in ((source, "source"), (target, "target"))]
-    return Motion(case_of(speeds[0] > MOVING_SPEED, speeds[1] > MOVING_SPEED), *speeds)
+    (src, src_root), (dst, _) = (_speeds(rig, s, end)
+                                 for s, end in ((source, "source"), (target, "target")))
+    case = case_of(src > MOVING_SPEED, dst > MOVING_SPEED, src_root > MOVING_SPEED)
+    return Motion(case, src, dst, source_root_speed=src_root)
 
 
-def _speed(rig: str, state, end: str) -> float:
-    from pipeline.motion.moving import state_speed
+def _speeds(rig: str, state, end: str) -> tuple[float, float]:
+    from pipeline.motion.moving import state_speeds
 
     try:
-        return state_speed(rig, state.clip, state.at, tuple(state.bone_map))
+        return state_speeds(rig, state.clip, state.at, tuple(state.bone_map))
     except PipelineError as exc:
         raise ConfigError(str(exc), field=end) from None
 

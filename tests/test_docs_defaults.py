@@ -19,7 +19,7 @@ import pytest
 from pipeline import defaults as policy
 from pipeline.paths import project_root
 
-STILL, OUT, INTO = (policy.DEFAULTS[c] for c in policy.CASES)
+STILL, OUT, CYCLE, INTO = (policy.DEFAULTS[c] for c in policy.CASES)
 NUM = r"([\d.]+)"
 
 

@@ -76,7 +76,8 @@ def test_explain_says_what_each_transition_got_and_why(tmp_path, capsys):
     assert out[2:4] == ["balance      off (set)", "guess        crossfade (auto)"]
     assert still[2:4] == ["balance      off (auto)", "guess        thesis (auto)"]
     assert into[2] == "balance      on (auto)"
-    tails = [policy.format_value("tail", policy.DEFAULTS[c].tail) for c in policy.CASES]
+    tails = [policy.format_value("tail", policy.DEFAULTS[c].tail)
+             for c in (policy.STILL, policy.OUT_OF_MOTION, policy.INTO_MOTION)]
     assert [b[4] for b in (still, out, into)] == [f"tail         {t} (auto)" for t in tails]
     assert out[5] == "min_duration 0.5 s (set)"
     assert still[5] == f"min_duration {policy.MIN_DURATION:g} s (default)"

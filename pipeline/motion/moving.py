@@ -39,35 +39,54 @@ def window_times(at: float, duration: float, *, window: float = WINDOW,
     return np.linspace(lo, hi, n) if hi > lo else np.array([lo, lo])
 
 
-def frame_speeds(body_pos: np.ndarray, times: np.ndarray, feet: list[int]) -> np.ndarray:
-    """(N,) per sample: max(root horizontal speed, mean horizontal speed of the ``feet``).
-
-    body_pos (N, B, 3) m at ``times`` (N,) s; bone 0 is the root. Zero when the times do not
-    advance (a clip of one instant)."""
+def root_and_feet_speeds(body_pos: np.ndarray, times: np.ndarray,
+                         feet: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(N,), (N,) per sample: the root's horizontal speed and the mean horizontal speed of the
+    ``feet`` (m/s). body_pos (N, B, 3) m at ``times`` (N,) s; bone 0 is the root. Zero when the
+    times do not advance (a clip of one instant)."""
     if times[-1] <= times[0]:
-        return np.zeros(len(times))
+        return np.zeros(len(times)), np.zeros(len(times))
     vel = np.gradient(body_pos[..., :2], times, axis=0)  # (N, B, 2)
     speed = np.linalg.norm(vel, axis=-1)
-    return np.maximum(speed[:, 0], speed[:, feet].mean(axis=1))
+    return speed[:, 0], speed[:, feet].mean(axis=1)
+
+
+def frame_speeds(body_pos: np.ndarray, times: np.ndarray, feet: list[int]) -> np.ndarray:
+    """(N,) per sample: max(root horizontal speed, mean horizontal speed of the ``feet``)."""
+    return np.maximum(*root_and_feet_speeds(body_pos, times, feet))
+
+
+def window_speeds(clip, at: float, kin, feet: list[int], *,
+                  window: float = WINDOW) -> tuple[float, float]:
+    """The state's (motion speed, root speed) in m/s: the medians of ``frame_speeds`` and of
+    the root's horizontal speed over the window around ``at`` (s) of ``clip``; ``kin`` gives
+    body positions (``pipeline.clips.Kinematics``), ``feet`` the foot bones' indices. A walk's
+    root travels (about its motion speed); an in-place cycle's does not (0.06 m/s)."""
+    t = window_times(min(max(at, 0.0), clip.duration), clip.duration, window=window)
+    pos = np.array([kin.body_pos(clip.sample(float(ti))) for ti in t])
+    root, feet_speed = root_and_feet_speeds(pos, t, feet)
+    return float(np.median(np.maximum(root, feet_speed))), float(np.median(root))
 
 
 def motion_speed(clip, at: float, kin, feet: list[int], *, window: float = WINDOW) -> float:
-    """The state's motion speed (m/s): the median of ``frame_speeds`` over the window around
-    ``at`` (s) of ``clip``; ``kin`` gives body positions (``pipeline.clips.Kinematics``),
-    ``feet`` the foot bones' indices."""
-    t = window_times(min(max(at, 0.0), clip.duration), clip.duration, window=window)
-    pos = np.array([kin.body_pos(clip.sample(float(ti))) for ti in t])
-    return float(np.median(frame_speeds(pos, t, feet)))
+    """The state's motion speed (m/s): the first of ``window_speeds``."""
+    return window_speeds(clip, at, kin, feet, window=window)[0]
 
 
 @functools.lru_cache(maxsize=128)
-def state_speed(rig: str, clip: str, at: float, bone_map: tuple[tuple[str, str], ...]) -> float:
-    """``motion_speed`` (m/s) of a clip's state at ``at`` (s)."""
+def state_speeds(rig: str, clip: str, at: float,
+                 bone_map: tuple[tuple[str, str], ...]) -> tuple[float, float]:
+    """``window_speeds`` (motion, root; m/s) of a clip's state at ``at`` (s)."""
     from pipeline.clips import load_clip
 
     c = load_clip(clip, rig=rig, bone_map=dict(bone_map) or None)
     kin, feet = _kinematics(rig)
-    return motion_speed(c, at, kin, feet)
+    return window_speeds(c, at, kin, feet)
+
+
+def state_speed(rig: str, clip: str, at: float, bone_map: tuple[tuple[str, str], ...]) -> float:
+    """``motion_speed`` (m/s) of a clip's state at ``at`` (s)."""
+    return state_speeds(rig, clip, at, bone_map)[0]
 
 
 @functools.lru_cache(maxsize=4)

@@ -10,6 +10,7 @@ from pipeline import defaults as policy
 from pipeline.errors import ConfigError
 from pipeline.motion import ClipState, Sigmas, TransitionSpec, build_problem
 from pipeline.motion.falls import allowed_contacts, check_fall, hips_threshold
+from pipeline.paths import project_root
 
 
 def test_hips_threshold_is_60_percent_of_standing_unless_the_target_is_lower():
@@ -55,6 +56,24 @@ def test_a_transition_moves_when_either_end_does_and_says_why():
     assert (into.source_speed, into.target_speed) == (out.target_speed, out.source_speed)
     assert out.why("walk", "crouch") == (f"out of motion (walk {out.source_speed:.2f} m/s > 0.25 "
                                          f"m/s, crouch {out.target_speed:.2f} m/s <= 0.25 m/s)")
+
+
+def test_a_cycle_authored_in_place_is_its_own_case_and_keeps_its_root_goal():
+    """RobotExpressive's Walking moves by its feet (1.0 m/s) while its root stays put (0.01
+    m/s): out of it the root goal stays at the leave position and there is no tail; the built-in
+    walk's root travels, so out of it the root goal is off and the tail on."""
+    robot = ClipState(str(project_root() / "examples/clips/RobotExpressive.glb") + "#Walking",
+                      0.5)
+    cycle = _classify(robot, ClipState("crouch", 0.0))
+    walk = _classify(ClipState("walk", 0.8), ClipState("crouch", 0.0))
+    assert (cycle.case, walk.case) == (policy.OUT_OF_PLACE_CYCLE, policy.OUT_OF_MOTION)
+    assert cycle.source_speed > policy.MOVING_SPEED >= cycle.source_root_speed
+    assert walk.source_root_speed > policy.MOVING_SPEED
+    assert "its root 0.01 m/s <= 0.25 m/s" in cycle.why()
+    in_place, travels = policy.resolve(cycle), policy.resolve(walk)
+    assert (in_place.sigmas.R, in_place.tail) == (0.2, None)
+    assert math.isinf(travels.sigmas.R) and travels.tail is not None
+    assert in_place.balance == travels.balance and in_place.sigmas.P == travels.sigmas.P
 
 
 def test_an_unloadable_clip_names_the_end_it_is_at():
