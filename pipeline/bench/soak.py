@@ -8,8 +8,10 @@ random moments (``--seed``): SIGINT of the driver (Ctrl-C: it cancels its tasks 
 130), SIGKILL of the driver (its lock and Ray processes left behind) and SIGKILL of a Ray worker
 process running a run (Ray re-runs it; the driver goes on; when no run is running yet, the
 first one that starts). The kinds take turns in a shuffled
-order, each at a moment drawn uniformly from a quarter to three quarters of ``T`` divided by the
-interruptions. After a driver's interruption the same command is started again and resumes.
+order, each at a moment of the graph's progress: when the soaked store holds a number of
+finished runs drawn (``--seed``) without repeats from 1 to N - 1 (N: the reference's runs), so
+every planned interruption lands while the graph still has runs to do, however long a resumed
+session takes to start Ray. After a driver's interruption the same command is started again and resumes.
 An interruption counts as survived when the session after it starts and goes on (a resume that
 is refused or fails does not). At the end the two stores are compared without their wall-clock
 columns (``pipeline.store.WALL_COLUMNS``). The last line is one JSON object:
@@ -41,6 +43,7 @@ WORKER_TITLE = b"ray::execute_run"  # the process title of a worker running a ru
 SIGINT_GRACE_S = 60.0  # s a driver gets to exit after Ctrl-C before it is killed
 RESUMED_S = 2.0  # s after an interruption: a session still going then has resumed
 WORKER_WAIT_S = 120.0  # s to wait for a worker to kill while a session starts Ray
+POLL_S = 0.1  # s between looks at the soaked store's progress
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,14 +71,35 @@ def run_command(args: argparse.Namespace, out: Path) -> list[str]:
     return cmd
 
 
-def schedule(n: int, seed: int, period_s: float) -> list[tuple[str, float]]:
-    """(kind, delay s) of each interruption: the kinds in a shuffled round robin, each delay
-    uniform in [period/4, 3 period/4]."""
+def schedule(n: int, seed: int, runs: int) -> list[tuple[str, int]]:
+    """(kind, finished runs) of each interruption: the kinds in a shuffled round robin, each
+    delivered once the store holds that many finished runs, distinct counts from 1 to
+    ``runs`` - 1 in increasing order (ValueError when the graph has too few runs)."""
+    if n > runs - 1:
+        raise ValueError(f"{n} interruptions need a graph of at least {n + 1} runs, "
+                         f"this one has {runs}")
     rng = np.random.default_rng(seed)
     kinds: list[str] = []
     while len(kinds) < n:
         kinds += [KINDS[i] for i in rng.permutation(len(KINDS))]
-    return [(k, float(rng.uniform(0.25, 0.75) * period_s)) for k in kinds[:n]]
+    counts = np.sort(rng.choice(np.arange(1, runs), size=n, replace=False))
+    return [(k, int(c)) for k, c in zip(kinds[:n], counts)]
+
+
+def finished_runs(out: Path) -> int:
+    """How many runs of the session writing ``out`` have finished: their best-parameter files
+    (each run writes one when it ends, before its row reaches runs.parquet)."""
+    best = out / "best"
+    return sum(1 for f in best.glob("*.npy") if not f.name.startswith(".")) if best.is_dir() else 0
+
+
+def _wait_for(driver: subprocess.Popen, out: Path, count: int) -> bool:
+    """Wait until ``out`` holds ``count`` finished runs; False if the session ended first."""
+    while finished_runs(out) < count:
+        if driver.poll() is not None:
+            return False
+        time.sleep(POLL_S)
+    return True
 
 
 def _descendants(pid: int) -> list[int]:
@@ -129,16 +153,19 @@ def _interrupt(driver: subprocess.Popen, kind: str) -> bool:
     return True
 
 
-def soak(args: argparse.Namespace, out: Path, period_s: float, log) -> dict:
-    """Run the soaked sessions into ``out`` (their stderr to ``log``); what was delivered and
-    survived, and whether the last session completed the graph."""
-    cmd, plan = run_command(args, out), schedule(args.interruptions, args.seed, period_s)
+def soak(args: argparse.Namespace, out: Path, runs: int, log) -> dict:
+    """Run the soaked sessions into ``out`` (their stderr to ``log``) for a graph of ``runs``
+    runs; what was delivered and survived, and whether the last session completed the graph."""
+    cmd, plan = run_command(args, out), schedule(args.interruptions, args.seed, runs)
     survived, kinds = 0, []
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log)
-    for kind, delay in plan:
-        time.sleep(delay)
+    for kind, count in plan:
+        if not _wait_for(driver, out, count):
+            print(f"  {kind} at {count} of {runs} runs: the session ended first (exit "
+                  f"{driver.returncode})", flush=True)
+            continue
         if not _interrupt(driver, kind):
-            print(f"  {kind} after {delay:.1f} s: nothing to interrupt", flush=True)
+            print(f"  {kind} at {count} of {runs} runs: no run to interrupt", flush=True)
             continue
         kinds.append(kind)
         if kind != "sigkill-worker":  # the driver is gone: the same command resumes
@@ -146,7 +173,8 @@ def soak(args: argparse.Namespace, out: Path, period_s: float, log) -> dict:
         time.sleep(RESUMED_S)
         ok = driver.poll() in (None, 0)  # the session goes on (or has finished the graph)
         survived += int(ok)
-        print(f"  {kind} after {delay:.1f} s: {'resumed' if ok else 'FAILED'}", flush=True)
+        print(f"  {kind} at {count} of {runs} runs: {'resumed' if ok else 'FAILED'}",
+              flush=True)
     completed = driver.wait() == 0
     return {"interruptions": len(kinds), "survived": survived, "kinds": kinds,
             "completed": completed}
@@ -189,10 +217,16 @@ def run(args: argparse.Namespace) -> int:
                 return 1
             print(f"reference: {reference_s:.1f} s; {args.interruptions} interruption(s)",
                   flush=True)
+            n_runs = len(load_runs(ref))
+            if args.interruptions > n_runs - 1:
+                print(f"error: {args.interruptions} interruptions need a graph of at least "
+                      f"{args.interruptions + 1} runs, {args.manifest} has {n_runs}",
+                      file=sys.stderr)
+                return 2
             t0 = time.perf_counter()
-            counts = soak(args, soaked, reference_s / max(args.interruptions, 1), log)
+            counts = soak(args, soaked, n_runs, log)
         result = {**counts, "identical": counts["completed"] and same_store(ref, soaked),
-                  "runs": len(load_runs(ref)), "reference_s": round(reference_s, 1),
+                  "runs": n_runs, "reference_s": round(reference_s, 1),
                   "soak_s": round(time.perf_counter() - t0, 1)}
         print(f"survived {result['survived']} of {result['interruptions']} interruption(s); "
               f"store identical to the uninterrupted run: {result['identical']}")

@@ -32,12 +32,28 @@ pairs = "all"
 """
 
 
-def test_the_plan_takes_every_kind_in_turn_at_moments_within_the_period():
-    plan = schedule(5, seed=3, period_s=8.0)
-    kinds = [k for k, _ in plan]
+def test_the_plan_takes_every_kind_in_turn_at_distinct_moments_of_the_graphs_progress():
+    plan = schedule(5, seed=3, runs=8)
+    kinds, counts = [k for k, _ in plan], [c for _, c in plan]
     assert len(plan) == 5 and set(kinds[:3]) == set(KINDS) and set(kinds[3:]) < set(KINDS)
-    assert all(2.0 <= d <= 6.0 for _, d in plan)
-    assert schedule(5, seed=3, period_s=8.0) == plan != schedule(5, seed=4, period_s=8.0)
+    assert counts == sorted(set(counts)) and 1 <= counts[0] and counts[-1] <= 7
+    assert schedule(5, seed=3, runs=8) == plan != schedule(5, seed=4, runs=8)
+    assert [c for _, c in schedule(3, seed=0, runs=4)] == [1, 2, 3]
+
+
+def test_a_plan_needs_a_run_left_after_its_last_interruption():
+    with pytest.raises(ValueError, match="at least 6 runs, this one has 5"):
+        schedule(5, seed=0, runs=5)
+
+
+def test_finished_runs_counts_best_files_not_temporary_ones(tmp_path):
+    from pipeline.bench.soak import finished_runs
+
+    assert finished_runs(tmp_path) == 0
+    (tmp_path / "best").mkdir()
+    for name in ("a.npy", "b.npy", ".b.npy.tmp", ".c.npy"):
+        (tmp_path / "best" / name).write_bytes(b"")
+    assert finished_runs(tmp_path) == 2
 
 
 def test_same_store_ignores_wall_clocks_and_sees_any_other_difference(build_run_dir,
