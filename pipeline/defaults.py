@@ -10,7 +10,8 @@ The same for every transition: ``SAMPLER`` (what a transition no schedule covers
 winner of ``bench optimizer``), ``SCHEDULE_SAMPLER`` (what a schedule without ``samplers``
 runs: the thesis's chained sampler), ``MIN_DURATION`` (s, the shortest transition: the cut is
 searched from there on; the thesis manifests set 0), ``END`` (how an exported clip reaches
-the goal pose, ``docs/export.md``), the budget (``SAMPLES``, ``RANDOM_SAMPLES``,
+the goal pose, ``docs/export.md``), ``CUT`` (where it is cut: searched near the optimizer's cut
+for the clip that meets the shipping targets; the thesis manifests keep the fitness cut), the budget (``SAMPLES``, ``RANDOM_SAMPLES``,
 ``BATCH_SIZE``), ``CONTROL_POINTS``, ``VELOCITY_WINDOW``, the head and chest penalties and
 ``FOOTSTEP``.
 
@@ -68,6 +69,7 @@ SAMPLER = "cma"
 SCHEDULE_SAMPLER = "sequential"
 MIN_DURATION = 0.3  # s
 END = "planted"
+CUT = "search"  # where the exported clip is cut (pipeline.export.cut); the thesis: "fitness"
 # the budget and the goals' shape, the same for every transition too (docs/manifest.md)
 SAMPLES = 4000  # evaluations per run
 RANDOM_SAMPLES = 250  # uniform samples after each reset of a kd-tree sampler

@@ -83,20 +83,28 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     crossfade (``pipeline.quality.motion.measure_motion``).
 
     end: the end treatment (None: the run directory's manifest's, as the export uses)."""
-    from pipeline.export.preview import clamp_to_limits
-    from pipeline.export.run import export_end
+    from pipeline.export.cut import choose_cut
+    from pipeline.export.run import export_cut, export_end
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.clipend.clip import clip_of_rollout
 
     problem = build_problem(spec_from_json(row["spec_json"]))
     x = np.load(root / row["best_path"], allow_pickle=False)
     rollout = problem.simulate(np.asarray(x, float)[None])[0]
     result = problem.score(rollout)
+    # exactly the exported clip: the same end treatment and cut (the export's own, when it
+    # was written for this run with this end), clamped to the joint limits
+    at = None
+    if end is None or end == export_end(root):
+        at = (exported_record(root, str(row.get("transition", "")), row).get("cut") or {}
+              ).get("i_max")
     end = end or export_end(root)
-    # exactly the exported clip: the same end treatment, clamped to the joint limits
-    clip = clamp_to_limits(clip_of_rollout(problem, rollout, result, fps=fps, end=end))[0]
-    return measure_motion(problem, rollout, result, clip, end=end, context_s=context_s)
+    chosen = choose_cut(problem, rollout, result, fps=fps, name="transition", end=end,
+                        cut=export_cut(root), at=at)
+    if context_s == CONTEXT_S:
+        return chosen.motion
+    return measure_motion(problem, rollout, chosen.result, chosen.clip, end=end,
+                          context_s=context_s)
 
 
 def describe_failure(exc: BaseException) -> str:

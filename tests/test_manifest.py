@@ -262,10 +262,21 @@ def test_export_end_option(tmp_path):
     assert err.field == "export.end" and "linear" in str(err)
 
 
+def test_export_cut_option(tmp_path):
+    m = load(tmp_path, BASE)
+    assert m.export_cut == "search"  # the default outside the thesis manifests
+    kept = load(tmp_path, BASE + '\n[export]\ncut = "fitness"\n')
+    assert kept.export_cut == "fitness"
+    assert fingerprint(kept, "v") == fingerprint(m, "v")  # a re-export, never a re-run
+    assert load(tmp_path, dumps_toml(to_dict(kept))).export_cut == "fitness"
+    err = error(tmp_path, BASE + '\n[export]\ncut = "best"\n')
+    assert err.field == "export.cut" and "'search' or 'fitness', got 'best'" in str(err)
+
+
 @pytest.mark.parametrize("case", range(1, 7))
-def test_thesis_manifests_keep_the_linear_end(case):
+def test_thesis_manifests_keep_the_linear_end_and_the_fitness_cut(case):
     m = load_manifest(manifests_dir() / "thesis" / f"case{case}.toml", check_clips=False)
-    assert m.export_end == "linear"
+    assert m.export_end == "linear" and m.export_cut == "fitness"
 
 
 def test_min_duration_default_override_and_spec(tmp_path):

@@ -1,4 +1,4 @@
-"""The names of the clip's end treatments and anchors (``docs/export.md``, "The end").
+"""The names of the clip's end treatments, anchors and cut choices (``docs/export.md``, "The end").
 
 Light on purpose (no MuJoCo): the manifest and the CLI check names against these.
 """
@@ -8,6 +8,8 @@ from __future__ import annotations
 END_TREATMENTS = ("inertialize", "planted", "linear")
 DEFAULT_END = "planted"
 ANCHORS = ("achieved", "goal")
+CUTS = ("search", "fitness")  # where the exported clip is cut (pipeline.export.cut)
+DEFAULT_CUT = "search"
 
 
 def check_end(end: str) -> str:
@@ -22,3 +24,10 @@ def check_anchor(anchor: str) -> str:
     if anchor not in ANCHORS:
         raise ValueError(f"anchor must be one of {ANCHORS}, got {anchor!r}")
     return anchor
+
+
+def check_cut(cut: str) -> str:
+    """``cut`` if it names a cut choice, else ValueError listing them."""
+    if cut not in CUTS:
+        raise ValueError(f"cut must be one of {', '.join(CUTS)}, got {cut!r}")
+    return cut

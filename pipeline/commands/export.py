@@ -17,7 +17,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.defaults import END
+from pipeline.clipend.options import CUTS
+from pipeline.defaults import CUT, END
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", choices=("planted", "inertialize", "linear"), default=None,
                         help=f"how the clip reaches the goal pose (default: the manifest's "
                              f"[export] end, {END} unless it says otherwise)")
+    parser.add_argument("--cut", choices=CUTS, default=None,
+                        help=f"where the clip is cut: searched near the optimizer's cut for "
+                             f"the clip that meets the shipping targets, or at it (default: "
+                             f"the manifest's [export] cut, {CUT} unless it says otherwise)")
     parser.add_argument("--skeleton", choices=("rig", "source"), default=None,
                         help="write the clips on the rig or on the states' character file's "
                              "own skeleton (default: the manifest's [export] skeleton)")
@@ -54,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     with RunDirLock(args.run_dir):  # not while a driver writes the directory
         summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
                              bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress,
-                             skeleton=args.skeleton)
+                             skeleton=args.skeleton, cut=args.cut)
         for name, reason in summary.skipped:
             print(f"skipped {name}: {reason}")
         for item in summary.exported:

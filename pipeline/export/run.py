@@ -151,31 +151,47 @@ def _specs(run_dir: Path) -> tuple[dict, str]:
 def export_end(run_dir: str | Path) -> str:
     """The end treatment of a run directory's manifest (``[export] end``), read without
     loading any clip; the default when the manifest does not say (an older run directory)."""
-    import tomllib
-
     from pipeline.clipend.options import END_TREATMENTS
     from pipeline.defaults import END
+
+    return _export_setting(run_dir, "end", END, END_TREATMENTS)
+
+
+def export_cut(run_dir: str | Path) -> str:
+    """Where a run directory's manifest cuts exported clips (``[export] cut``,
+    ``pipeline.export.cut``); the default when the manifest does not say."""
+    from pipeline.clipend.options import CUTS
+    from pipeline.defaults import CUT
+
+    return _export_setting(run_dir, "cut", CUT, CUTS)
+
+
+def _export_setting(run_dir: str | Path, key: str, default: str, valid) -> str:
+    """``[export] key`` of the run directory's resolved manifest, read without loading any
+    clip; ``default`` when it is missing or not one of ``valid``."""
+    import tomllib
 
     try:
         data = tomllib.loads((Path(run_dir) / "manifest.resolved.toml").read_text())
     except (OSError, ValueError):
-        return END
-    end = data.get("export", {}).get("end", END) if isinstance(data, dict) else ""
-    return end if end in END_TREATMENTS else END
+        return default
+    value = data.get("export", {}).get(key, default) if isinstance(data, dict) else ""
+    return value if value in valid else default
 
 
 def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
                bvh_scale: float = 100.0, end: str | None = None,
-               progress_fn: ProgressFn | None = None, skeleton: str | None = None
-               ) -> ExportSummary:
+               progress_fn: ProgressFn | None = None, skeleton: str | None = None,
+               cut: str | None = None) -> ExportSummary:
     """Export every transition of ``run_dir`` into ``run_dir/clips/<transition>/``.
 
     formats: any of "glb", "bvh"; fps: export frame rate (Hz); bvh_scale: BVH units per metre
     (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
     manifest's). skeleton: "rig" or "source" (None: the manifest's ``[export] skeleton``;
-    ``on_source.py``). Raises StoreError when ``run_dir`` is not a run directory.
+    ``on_source.py``). cut: "search" or "fitness" (None: the manifest's ``[export] cut``;
+    ``cut.py``). Raises StoreError when ``run_dir`` is not a run directory.
     """
-    from pipeline.clipend.options import END_TREATMENTS
+    from pipeline.clipend.options import CUTS, END_TREATMENTS
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)
@@ -185,8 +201,10 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     if end is not None and end not in END_TREATMENTS:
         raise ConfigError(f"expected one of {', '.join(END_TREATMENTS)}, got {end!r}",
                           field="--end")
+    if cut is not None and cut not in CUTS:
+        raise ConfigError(f"expected one of {', '.join(CUTS)}, got {cut!r}", field="--cut")
     specs, manifest_end = _specs(run_dir)
-    end = end or manifest_end
+    end, cut = end or manifest_end, cut or export_cut(run_dir)
     skeleton = _check_skeleton(run_dir, skeleton)  # before anything is written
     runs = load_runs(run_dir)
     best, skipped = best_rows(runs)
@@ -205,7 +223,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     for k, (name, row) in enumerate(best.items()):
         try:
             summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps,
-                                                bvh_scale, end, skeleton))
+                                                bvh_scale, end, skeleton, cut))
         except PipelineError as exc:  # a missing clip file, ...: report it, export the rest
             summary.skipped.append((name, str(exc)))
         if progress_fn is not None:
@@ -237,31 +255,29 @@ def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
 
 
 def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],
-                fps: float, bvh_scale: float, end: str, skeleton: str = "rig"
-                ) -> ExportedTransition:
+                fps: float, bvh_scale: float, end: str, skeleton: str = "rig",
+                cut: str = "search") -> ExportedTransition:
     """Simulate the best run again, measure its clip, and write the clip that ships."""
+    from pipeline.export.cut import choose_cut
     from pipeline.export.fallback import fallback_clip
-    from pipeline.export.preview import clamp_to_limits
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.clipend.clip import clip_of_rollout
-    from pipeline.quality.motion import measure_motion
     from pipeline.quality.record import SHIPPED_PHYSICS, quality_record, shipped_for
 
     problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
     x = np.load(run_dir / row["best_path"], allow_pickle=False)
     rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
     result = problem.score(rollout)
-    clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, result, fps=fps,
-                                                    name=name, end=end))
-    motion = measure_motion(problem, rollout, result, clip, end=end)
+    chosen = choose_cut(problem, rollout, result, fps=fps, name=name, end=end, cut=cut)
+    clip, clamped, motion = chosen.clip, chosen.clamped, chosen.motion
     if shipped_for(motion.verdict) == SHIPPED_PHYSICS:
         record = quality_record(motion)
     else:  # the physics clip loses: ship the inertialized crossfade of the same length
         fb = fallback_clip(problem, name, fps=fps, n_frames=clip.n_frames, goal_q=clip.qpos[-1])
         clip, clamped, record = fb.clip, fb.clamped, quality_record(motion, blend=fb.blend)
     return _write(run_dir, name, row, problem, clip, clamped, formats, bvh_scale,
-                  {"fitness_replayed": _finite(result.fitness), **record}, skeleton)
+                  {"fitness_replayed": _finite(result.fitness), "cut": chosen.describe(),
+                   **record}, skeleton)
 
 
 def _finite(v) -> float | None:

@@ -53,6 +53,8 @@ def _transition_lines(manifest: Manifest, tr: TransitionDef, samplers: str) -> l
         f"    sampler      {samplers}",
         f"    end          {manifest.export_end} "
         f"({origin('end', manifest.export_end, policy.END)})",
+        f"    cut          {manifest.export_cut} "
+        f"({origin('cut', manifest.export_cut, policy.CUT)})",
     ]
 
 

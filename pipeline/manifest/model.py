@@ -129,6 +129,8 @@ class Manifest:
     budget_scale: the ``--budget-scale`` applied (budgets and random samples only);
     repeats_set: the ``--repeats`` applied to every schedule and the defaults (0: none);
     export_end: how exported clips reach the goal pose ("planted", "inertialize" or "linear").
+    export_cut: where exported clips are cut ("search": near the optimizer's cut, for the clip
+    that meets the shipping targets; "fitness": at the optimizer's cut).
     allow_start_overlap: the manifest's reason to accept obstacles that intersect a start
     pose ("" = refused); warnings: what validation accepted but the user should hear
     (the CLI prints them; not part of the manifest's identity).
@@ -152,6 +154,7 @@ class Manifest:
     budget_scale: float = 1.0
     repeats_set: int = 0
     export_end: str = policy.END  # [export] end: the clip's end treatment (docs/export.md)
+    export_cut: str = policy.CUT  # [export] cut: "search" or "fitness" (docs/export.md)
     export_skeleton: str = "rig"  # [export] skeleton: "rig" or "source" (docs/export.md)
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()

@@ -106,11 +106,12 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
 
 def _parse_export(t: Table) -> dict:
     """``[export] end``: the exported clip's end treatment (``pipeline.clipend.options``);
-    ``skeleton``: "rig" or "source" (``pipeline.clips.character``)."""
-    from pipeline.clipend.options import END_TREATMENTS
+    ``cut``: where it is cut (``pipeline.export.cut``); ``skeleton``: "rig" or "source"
+    (``pipeline.clips.character``)."""
+    from pipeline.clipend.options import CUTS, END_TREATMENTS
     from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS
 
-    t.finish(("end", "skeleton"))
+    t.finish(("end", "cut", "skeleton"))
     skeleton = t.string("skeleton", DEFAULT_SKELETON,
                         expected=" or ".join(f'"{k}"' for k in SKELETONS))
     if skeleton not in SKELETONS:
@@ -120,7 +121,10 @@ def _parse_export(t: Table) -> dict:
     if end not in END_TREATMENTS:
         raise t.error(f"expected {' or '.join(repr(e) for e in END_TREATMENTS)}, got {end!r}",
                       "end")
-    return {"export_end": end, "export_skeleton": skeleton}
+    cut = t.string("cut", policy.CUT, expected=" or ".join(f'"{c}"' for c in CUTS))
+    if cut not in CUTS:
+        raise t.error(f"expected {' or '.join(repr(c) for c in CUTS)}, got {cut!r}", "cut")
+    return {"export_end": end, "export_cut": cut, "export_skeleton": skeleton}
 
 
 def _parse_settings(t: Table, base: RunSettings) -> RunSettings:

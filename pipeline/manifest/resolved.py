@@ -90,7 +90,8 @@ def to_dict(m: Manifest) -> dict[str, Any]:
         "schedules": [{"name": s.name, "vary": s.vary, "values": list(s.values),
                        "samplers": list(s.samplers), "repeats": s.repeats,
                        "transitions": list(s.transitions)} for s in m.schedules],
-        "export": {"end": m.export_end, "skeleton": m.export_skeleton},
+        "export": {"end": m.export_end, "cut": m.export_cut,
+                   "skeleton": m.export_skeleton},
     }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -16,7 +17,7 @@ from pipeline.export import export_run
 from pipeline.export.preview import clamp_to_limits
 from pipeline.jobs import spec_from_json
 from pipeline.motion import build_problem
-from pipeline.clipend.clip import transition_clip
+from pipeline.clipend.clip import clip_of_rollout
 from pipeline.rig import load_rig
 from pipeline.store import load_runs
 
@@ -58,7 +59,14 @@ def problem_and_clip(run_dir, transition):
     row = load_runs(run_dir).set_index("transition").loc[transition]
     problem = build_problem(spec_from_json(row.spec_json))
     x = np.load(run_dir / row.best_path)
-    return problem, clamp_to_limits(transition_clip(problem, x, fps=30.0))[0]
+    rollout = problem.simulate(x[None])[0]
+    result = problem.score(rollout)
+    # at the cut the export chose (pipeline.export.cut), which its sidecar records
+    cut = json.loads((run_dir / "clips" / transition / "transition.json").read_text())["cut"]
+    assert cut["mode"] == "search" and cut["fitness_i_max"] == result.i_max
+    result = dataclasses.replace(result, i_max=cut["i_max"],
+                                 t_max=float(rollout.times[cut["i_max"]]))
+    return problem, clamp_to_limits(clip_of_rollout(problem, rollout, result, fps=30.0))[0]
 
 
 @pytest.mark.parametrize("transition", ["stand-crouch", "turn"])

@@ -102,26 +102,29 @@ def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             ).magnitude().reshape(a.shape[:-1])
 
 
-def _clamped_bones(run, names) -> set[str]:
-    """Rig bones whose hinges the states' clips push past the rig's limits (the round trip
-    carries their excess back, so the file's own pose is met at the seams)."""
+def _clamped_bones(run, names) -> dict[str, float]:
+    """Rig bones whose hinges the states' clips push past the rig's limits, each with the
+    largest excess (rad) the import clamped away: the export carries the excess back (so the
+    file's own pose is met at the seams), and a re-import clamps it away again only where the
+    simulated bone is still at its limit, so the round trip differs there by at most it."""
     from pipeline.clips import load_clip
 
-    bones = set()
+    bones: dict[str, float] = {}
     for ref in names:
-        clip = load_clip(ref)
-        bones |= {j.rsplit("_", 1)[0] for j in clip.notes["retarget"]["clamped"]}
+        for joint, c in load_clip(ref).notes["retarget"]["clamped"].items():
+            bone = joint.rsplit("_", 1)[0]
+            bones[bone] = max(bones.get(bone, 0.0), np.radians(c["max_deg"]))
     return bones
 
 
-def _below(sk, b: int, bones: set[str]) -> bool:
-    """Whether rig bone b is one of ``bones`` or hangs below one (its local angles then make up
-    for its parent's carried excess)."""
+def _carried(sk, b: int, bones: dict[str, float]) -> float:
+    """The excess (rad) rig bone b may carry: its own clamp's, or that of the clamped bone it
+    hangs below (its local angles then make up for its parent's carried excess); 0 if none."""
     while b >= 0:
         if sk.names[b] in bones:
-            return True
+            return bones[sk.names[b]]
         b = sk.parent[b]
-    return False
+    return 0.0
 
 
 def test_round_trip_on_the_robot(robot_run):
@@ -134,10 +137,10 @@ def test_round_trip_on_the_robot(robot_run):
 
     sk = rig_skeleton(back.rig)
     clamped = _clamped_bones(run, [f"{ROBOT}#Idle", f"{ROBOT}#Sitting"])
-    assert clamped == {"RightHand"}, clamped
+    assert set(clamped) == {"RightHand"}, clamped
     for b, name in enumerate(sk.names[1:], 1):
         err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
-        assert err < (0.005 if _below(sk, b, clamped) else 1e-3), (name, err)
+        assert err < _carried(sk, b, clamped) + 1e-3, (name, err)
 
 
 def test_robot_seams_are_the_files_own_poses(robot_run):
@@ -193,14 +196,10 @@ def test_cmu_transition_is_bvh_on_the_cmu_hierarchy(cmu_run):
     from pipeline.clips.retarget import rig_skeleton
 
     sk = rig_skeleton(back.rig)
-    # the carried excess of a clamped bone follows the blend weight of the source -> target
-    # poses: a physics clip's end follows it to 0.012 rad; an inertialized crossfade (shipped
-    # where this tiny budget's physics clip loses) has a decaying offset instead: 0.015 rad
-    meta = json.loads((path.parent / "transition.json").read_text())
-    carried = 0.012 if meta["shipped"] == "physics" else 0.02
+    assert set(clamped) == {"LeftUpperArm", "RightUpperArm"}, clamped
     for b, name in enumerate(sk.names[1:], 1):
         err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
-        assert err < (carried if _below(sk, b, clamped) else 1e-3), (name, err)
+        assert err < _carried(sk, b, clamped) + 1e-3, (name, err)
 
 
 def test_cmu_transition_reads_in_bvhio(cmu_run):

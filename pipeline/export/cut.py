@@ -1,0 +1,112 @@
+"""Which cut ships: the exported clip's cut, searched near the optimizer's (``docs/export.md``,
+"The cut").
+
+The sampler scores a trajectory at its best cut i_max (the pose, velocity and root goals there,
+the jerk up to it: docs/design.md#goals), but the shipping targets
+(``pipeline.quality.verdict``) are measured on the exported clip, after its end treatment has
+taken the simulation onto the target's pose, and the fitness does not see them: a cut a few
+frames earlier or later, where the simulated body is on the same path, can leave the end
+treatment a smaller or slower correction. With ``cut = "search"`` (the default outside the
+thesis manifests) the export builds the clip at cuts from ``SEARCH_BEFORE`` s before to
+``SEARCH_AFTER`` s after the fitness cut, one export frame apart, nearest first, never before
+``min_duration`` nor past the simulated horizon, and ships the first that is physics better;
+when none is, the best of them by verdict (physics better > mixed > crossfade better), then by
+fewest missed targets, then the nearest. Every candidate is measured with the crossfade of its
+own length, so no target is relaxed; the clip is the same simulated trajectory, only cut
+elsewhere. ``cut = "fitness"`` keeps the fitness cut (the thesis's, 8.3).
+
+Measured on the studio graph's best runs (``docs/export.md``): the fitness cut ships 9 of 56
+transitions physics better, the search 19.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.clipend.options import DEFAULT_CUT, check_cut
+
+SEARCH_BEFORE = 0.3  # s before the fitness cut
+SEARCH_AFTER = 0.4  # s after it
+
+
+@dataclass(frozen=True)
+class CutChoice:
+    """The clip that ships at the chosen cut: the clip (clamped to the joint limits), what
+    the clamp changed, its measured motion (``pipeline.quality.motion.Motion``), the result
+    with the chosen cut (i_max, t_max; the fitness stays the optimizer's), and how the cut was
+    found: the fitness cut's frame, the mode and how many cuts were tried."""
+
+    clip: object
+    clamped: dict
+    motion: object
+    result: object
+    fitness_i_max: int
+    mode: str
+    tried: int
+
+    def describe(self) -> dict:
+        """The cut as JSON for ``transition.json``: frames are the simulation's."""
+        return {"mode": self.mode, "i_max": int(self.result.i_max),
+                "t_max": float(self.result.t_max), "fitness_i_max": int(self.fitness_i_max),
+                "tried": int(self.tried)}
+
+
+def candidate_cuts(times: np.ndarray, i_fit: int, first: int, *, frame_s: float,
+                   before: float = SEARCH_BEFORE, after: float = SEARCH_AFTER) -> list[int]:
+    """Simulation frames to try (the fitness cut ``i_fit`` first, then alternately later and
+    earlier, ``frame_s`` s apart) within [t_fit - before, t_fit + after], never before frame
+    ``first`` nor past the last of ``times`` (F,) s."""
+    times = np.asarray(times, float)
+    dt = float(times[1] - times[0]) if len(times) > 1 else frame_s
+    step = max(1, int(round(frame_s / dt)))
+    later = range(i_fit + step, min(len(times) - 1, i_fit + int(round(after / dt))) + 1, step)
+    earlier = range(i_fit - step, max(first, i_fit - int(round(before / dt))) - 1, -step)
+    out = [i_fit]
+    for k in range(max(len(later), len(earlier))):
+        out += [seq[k] for seq in (later, earlier) if k < len(seq)]
+    return out
+
+
+def _rank(motion, offset: int) -> tuple:
+    from pipeline.quality.verdict import SEVERITY
+
+    missed = sum(not c.ok for c in motion.checks)
+    return (-SEVERITY[motion.verdict], missed, abs(offset))
+
+
+def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
+               cut: str = DEFAULT_CUT, at: int | None = None) -> CutChoice:
+    """The clip to ship for a simulated ``rollout`` scored as ``result`` (module docstring);
+    ``at``: a cut frame already chosen (an export's, read back by the report), built as is."""
+    from pipeline.clipend.clip import clip_of_rollout
+    from pipeline.export.preview import clamp_to_limits
+    from pipeline.motion.goals import first_cut_frame
+    from pipeline.quality.motion import measure_motion
+    from pipeline.quality.verdict import PHYSICS_BETTER
+
+    check_cut(cut)
+
+    def build(i: int):
+        r = result if i == result.i_max else dataclasses.replace(
+            result, i_max=int(i), t_max=float(rollout.times[i]))
+        clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, r, fps=fps,
+                                                        name=name, end=end))
+        return clip, clamped, measure_motion(problem, rollout, r, clip, end=end), r
+
+    if at is not None and result.ok and 0 <= at < len(rollout.times):
+        return CutChoice(*build(at), result.i_max, cut, 1)
+    if cut == "fitness" or not result.ok:
+        return CutChoice(*build(result.i_max), result.i_max, cut, 1)
+    first = first_cut_frame(rollout.times, problem.spec.min_duration)
+    best, best_rank, tried = None, None, 0
+    for i in candidate_cuts(rollout.times, result.i_max, first, frame_s=1.0 / fps):
+        built, tried = build(i), tried + 1
+        rank = _rank(built[2], i - result.i_max)
+        if best_rank is None or rank < best_rank:
+            best, best_rank = built, rank
+        if built[2].verdict == PHYSICS_BETTER:
+            break
+    return CutChoice(*best, result.i_max, cut, tried)
