@@ -8,7 +8,8 @@ that foot, the root's ground offset a weight shift); the window is sized from th
 that placement; feet planted when the window starts are held there (``hold_feet``); the IK and
 the guard fade in over ``inertialize.RAMP_TIME``; and the root's ground-plane velocity is
 inertialized too (``ground_velocity``: the dv W h_v term moves no position at the window's
-end, but the clip enters the target at the target's speed instead of the simulation's). The
+end, but the clip enters the target at the target's speed instead of the simulation's), the
+goal velocity being the target clip's own over its first frame (``seam``). The
 soft contacts let landings sink, so the result is lifted (``ground.lift_above_ground``).
 """
 
@@ -22,6 +23,7 @@ from pipeline.clipend.ground import lift_above_ground
 from pipeline.clipend.inertialize import inertialize
 from pipeline.clipend.leg_ik import solver_for
 from pipeline.clipend.placement import planted_end
+from pipeline.clipend.seam import target_velocity
 
 
 def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, *,
@@ -32,6 +34,8 @@ def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, 
     solver, window = solver_for(problem.rig.name), None
     if place:
         goal, window = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
-    out = inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel,
+    dt = float(times[1] - times[0]) if len(times) > 1 else 1.0 / 30.0
+    out = inertialize(problem.rig.name, sim, times, goal,
+                      target_velocity(problem, solver.model, dt),
                       ground_velocity=True, hold_feet=True, window=window)
     return lift_above_ground(solver, out)
