@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from pipeline import defaults as policy
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import CrossfadeGuess
-from pipeline.motion.spec import Environment, Sigmas
+from pipeline.motion.spec import Box, Environment, Sigmas
 from pipeline.motion.tail import TrackedTail
 from pipeline.samplers.registry import SAMPLER_NAMES
 
@@ -71,12 +71,14 @@ class RunSettings:
 @dataclass(frozen=True)
 class StateDef:
     """A named clip state: ``clip`` is a built-in name or an absolute file path (``#Anim``
-    suffix for a glTF animation), ``at`` the time in the clip (s)."""
+    suffix for a glTF animation), ``at`` the time in the clip (s); ``boxes``: the state's own
+    props in the clip's frame (``pipeline.motion.props``: a sitting clip's chair)."""
 
     name: str
     clip: str
     at: float
     bone_map: tuple[tuple[str, str], ...] = ()
+    boxes: tuple[Box, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -19,23 +19,27 @@ from pipeline.manifest.model import Manifest
 def check_start_poses(manifest: Manifest) -> Manifest:
     """``manifest``, with a warning per overlap when the manifest allows them.
 
-    Raises a ManifestError naming ``environment.boxes[i]`` / ``environment.meshes[i]`` (or a
+    Raises a ManifestError naming ``environment.boxes[i]`` / ``environment.meshes[i]`` /
+    ``states.NAME.boxes[i]`` (a source state's own props, ``pipeline.motion.props``; or a
     mesh's ``path``) otherwise. Needs the clip and motion packages; a no-op without obstacles.
     """
     env = manifest.environment
-    if not env.boxes and not env.meshes:
+    sources = dict.fromkeys(tr.source for tr in manifest.transitions)
+    if not env.boxes and not env.meshes and not any(manifest.state(n).boxes for n in sources):
         return manifest
     from pipeline.clips import load_clip
     from pipeline.motion.overlap import pose_overlaps
 
     warnings = list(manifest.warnings)
-    sources = dict.fromkeys(tr.source for tr in manifest.transitions)
     for name in sources:
         state = manifest.state(name)
         try:
             clip = load_clip(state.clip, rig=manifest.rig, base_dir=Path(manifest.base_dir),
                              bone_map=dict(state.bone_map) or None)
-            hits = pose_overlaps(manifest.rig, env, clip.sample(state.at))
+            # the state's own props stand where it starts (pipeline.motion.props)
+            scene = replace(env, boxes=env.boxes + state.boxes)
+            hits = [_own_key(k, len(env.boxes), name)
+                    for k in pose_overlaps(manifest.rig, scene, clip.sample(state.at))]
         except ConfigError as exc:
             raise _as_manifest_error(exc, manifest) from None
         except PipelineError as exc:
@@ -50,6 +54,14 @@ def check_start_poses(manifest: Manifest) -> Manifest:
                             f"(state {name!r} at {state.at:g} s; allowed: "
                             f"{manifest.allow_start_overlap})")
     return replace(manifest, warnings=tuple(warnings))
+
+
+def _own_key(key: str, n_scene: int, state: str) -> str:
+    """``environment.boxes[i]`` past the manifest's own boxes -> ``states.NAME.boxes[j]``."""
+    prefix = "environment.boxes["
+    if key.startswith(prefix) and int(key[len(prefix):-1]) >= n_scene:
+        return f"states.{state}.boxes[{int(key[len(prefix):-1]) - n_scene}]"
+    return key
 
 
 def _as_manifest_error(exc: ConfigError, manifest: Manifest) -> ManifestError:

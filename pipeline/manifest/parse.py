@@ -252,9 +252,10 @@ def _parse_states(t: Table, base: Path) -> dict[str, StateDef]:
         if not NAME_RE.match(name):
             raise st.error("state names must start with a letter and use letters, digits, "
                            "'_', '.', '-'")
-        st.finish(("clip", "at", "bone_map"))
+        st.finish(("clip", "at", "bone_map", "boxes"))
         clip = resolve_clip_ref(st, base)
-        states[name] = StateDef(name, clip, st.number("at", 0.0), _parse_bone_map(st))
+        states[name] = StateDef(name, clip, st.number("at", 0.0), _parse_bone_map(st),
+                                _parse_boxes(st))
     return states
 
 
@@ -409,13 +410,19 @@ def _reason(t: Table, key: str) -> str:
     return value
 
 
-def _parse_environment(t: Table, base: Path) -> Environment:
-    t.finish(("boxes", "meshes", "allow_start_overlap"))
-    boxes, meshes = [], []
+def _parse_boxes(t: Table) -> tuple[Box, ...]:
+    """``boxes``: an array of tables of pos (3), size (3: half-sizes) and yaw (deg)."""
+    boxes = []
     for b in t.tables("boxes"):
         b.finish(("pos", "size", "yaw"))
         boxes.append(_wrap(b, lambda: Box(b.numbers("pos", 3), b.numbers("size", 3),
                                           b.number("yaw", 0.0))))
+    return tuple(boxes)
+
+
+def _parse_environment(t: Table, base: Path) -> Environment:
+    t.finish(("boxes", "meshes", "allow_start_overlap"))
+    boxes, meshes = list(_parse_boxes(t)), []
     for m in t.tables("meshes"):
         m.finish(("path", "pos", "yaw", "scale"))
         path = resolve_file(m, "path", base, what="mesh file")

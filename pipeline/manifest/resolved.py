@@ -79,6 +79,9 @@ def to_dict(m: Manifest) -> dict[str, Any]:
         states[s.name] = {"clip": s.clip, "at": s.at}
         if s.bone_map:
             states[s.name]["bone_map"] = dict(s.bone_map)
+        if s.boxes:
+            states[s.name]["boxes"] = [{"pos": list(b.pos), "size": list(b.size), "yaw": b.yaw}
+                                       for b in s.boxes]
     return {
         "name": m.name, "description": m.description, "rig": m.rig, "seed": m.seed,
         "footstep": m.footstep,

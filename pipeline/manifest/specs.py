@@ -11,6 +11,10 @@ from pipeline.motion.spec import ClipState, TransitionSpec
 
 def base_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
     """The transition's spec with no schedule value applied."""
+    return with_props(manifest, tr, _bare_spec(manifest, tr))
+
+
+def _bare_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
     src, dst = manifest.state(tr.source), manifest.state(tr.target)
     s = tr.settings
     return TransitionSpec(
@@ -30,6 +34,16 @@ def base_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
         guess=s.guess,
         tail=s.tail,
     )
+
+
+def with_props(manifest: Manifest, tr: TransitionDef, spec: TransitionSpec) -> TransitionSpec:
+    """``spec`` in the scene of its source state's own boxes (``pipeline.motion.props``)."""
+    from pipeline.motion.props import with_source_props
+
+    boxes = manifest.state(tr.source).boxes
+    if not boxes:
+        return spec
+    return replace(spec, environment=with_source_props(spec.environment, boxes))
 
 
 def apply_value(spec: TransitionSpec, vary: str, value: float, footstep: float) -> TransitionSpec:
@@ -56,10 +70,11 @@ def step_specs(manifest: Manifest, tr: TransitionDef, schedule: ScheduleDef | No
     """
     where = "transitions" if schedule is None else f"schedules.{schedule.name}.values"
     try:
-        spec = base_spec(manifest, tr)
+        spec = _bare_spec(manifest, tr)
         if schedule is None:
-            return [spec]
-        return [apply_value(spec, schedule.vary, v, manifest.footstep) for v in schedule.values]
+            return [with_props(manifest, tr, spec)]
+        return [with_props(manifest, tr, apply_value(spec, schedule.vary, v, manifest.footstep))
+                for v in schedule.values]
     except ManifestError:
         raise
     except ConfigError as exc:

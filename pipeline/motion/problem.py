@@ -14,10 +14,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pipeline.clips import Kinematics, State, heading_of, load_clip, state_at
+from pipeline.clips import Kinematics, State, load_clip, state_at
 from pipeline.motion import goals
 from pipeline.motion.guesses import crossfade_controls
 from pipeline.motion.params import ParameterSpace, control_curve, knots
+from pipeline.motion.props import goal_transform
 from pipeline.motion.result import STATUS_INVALID, STATUS_SHORT, EvalResult
 from pipeline.motion.scene import build_model
 from pipeline.motion.sim import BatchSimulator, Rollout, Schedule
@@ -146,14 +147,7 @@ def _clip(state, rig_name):
 def _goal_transform(start: State, target: State, spec: TransitionSpec):
     """Yaw (rad), shift (3,) and pivot (3,) that put the target's root at the source root plus
     ``root_offset`` (source heading frame), facing the source heading plus ``heading``."""
-    h_src, h_tgt = heading_of(start.qpos), heading_of(target.qpos)
-    yaw = h_src + np.radians(spec.heading) - h_tgt
-    fwd, left = spec.root_offset
-    c, s = np.cos(h_src), np.sin(h_src)
-    dest = start.qpos[:2] + np.array([c * fwd - s * left, s * fwd + c * left])
-    pivot = np.array([target.qpos[0], target.qpos[1], 0.0])
-    shift = np.array([dest[0] - target.qpos[0], dest[1] - target.qpos[1], 0.0])
-    return yaw, shift, pivot
+    return goal_transform(start.qpos, target.qpos, spec.root_offset, spec.heading)
 
 
 @functools.lru_cache(maxsize=16)
