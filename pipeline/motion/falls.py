@@ -4,7 +4,9 @@ A simulated clip *falls* when, on any of its frames up to the cut,
 
 - a bone body other than the feet touches the ground or an obstacle (the hands too are allowed
   when the goal pose puts a hand within ``HAND_REACH`` of the ground, i.e. the target needs
-  them), or
+  them; and so is any bone that touches the world within ``SUPPORT_S`` of the start: what the
+  start pose rests on, such as a seated start's thighs landing on the state's own seat
+  (``pipeline.motion.props``) from the few millimetres above it, is its support, not a fall), or
 - the hips are below ``HIPS_FRACTION`` (60%) of the standing height, unless the target itself is
   lower, in which case below ``LOW_TARGET_FRACTION`` of the target's hips height.
 
@@ -22,6 +24,7 @@ import numpy as np
 HIPS_FRACTION = 0.6
 LOW_TARGET_FRACTION = 0.8
 HAND_REACH = 0.1  # m
+SUPPORT_S = 0.1  # s: what touches the world this soon after the start is the start's support
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,10 @@ def rollout_fall(problem, rollout, last: int | None = None) -> Fall:
     end = len(rollout.times) if last is None else last + 1
     rig, goal = problem.rig, problem.goal.state
     allowed = allowed_contacts(rig.bone_names, tuple(rig.feet), goal.body_pos)
+    times = np.asarray(rollout.times[:end])
+    settle = times <= times[0] + SUPPORT_S if len(times) else np.zeros(0, bool)
+    if settle.any():  # what the start rests on (a seat) is its support
+        allowed = allowed | np.asarray(rollout.touching[:end])[settle].any(axis=0)
     threshold = hips_threshold(float(problem.start.body_pos[0, 2]), float(goal.body_pos[0, 2]))
     return check_fall(rollout.body_pos[:end, 0, 2], rollout.touching[:end], allowed, threshold,
                       rig.bone_names)

@@ -88,3 +88,27 @@ def test_the_goal_transform_turns_and_moves_the_target_root_onto_the_source_offs
     yaw, shift, pivot = goal_transform(start, target, (0.5, 0.0), 0.0)
     assert yaw == pytest.approx(-np.pi / 2)
     np.testing.assert_allclose(pivot + shift, [0.5, 0.0, 0.0])
+
+
+def test_a_seated_start_resting_on_its_seat_has_not_fallen():
+    """RobotExpressive's Sitting with the studio graph's seat: the thighs rest on it from the
+    first frame, which is the start's support, not a fall; the same pose without the seat
+    drops onto nothing."""
+    from pipeline.motion import ClipState, TransitionSpec, build_problem
+    from pipeline.motion.falls import rollout_fall
+    from pipeline.paths import examples_dir
+
+    from pipeline.clips.bonemaps import EXAMPLE_MAPS
+
+    sit = ClipState(str(examples_dir() / "RobotExpressive.glb#Sitting"), 0.4,
+                    tuple(sorted(EXAMPLE_MAPS["robot-expressive"].items())))
+    seat = Environment((Box((-0.35, -0.004, 0.255), (0.2, 0.2, 0.255)),))
+    problem = build_problem(TransitionSpec(source=sit, target=ClipState("stand", 1.0),
+                                           environment=seat))
+    rollout = problem.simulate(problem.initial_guess()[None])[0]
+    names = problem.rig.bone_names
+    thighs = [names.index(n) for n in ("LeftUpperLeg", "RightUpperLeg")]
+    settled = rollout.times <= rollout.times[0] + 0.1
+    assert rollout.touching[settled][:, thighs].any()  # seated on it from the start
+    assert "UpperLeg" not in rollout_fall(problem, rollout, 5).reason
+    assert abs(rollout.qpos[5, 2] - problem.start.qpos[2]) < 0.05  # it holds the body up
