@@ -31,7 +31,14 @@ Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_S
   (12 runs): with no root goal and the tail, 6 of 12 best clips fell; with the root goal and
   no tail, 2 (``docs/moving.md``);
 - ``into motion``: the target moves (crouch -> walk): the layer, the crossfade guess and
-  sigma_J for footsteps, but the still pose goal and no foot-slip goal.
+  sigma_J for footsteps, but the still pose goal and no foot-slip goal;
+- ``out of a supported pose``: a still source that rests on props of its own
+  (``[[states.NAME.boxes]]``, ``pipeline.motion.props``: a seated clip on its chair) into a
+  still target: the still case's, but sigma_J 1000: rising off a seat is a push-off whose
+  contact impacts make mu_J 1e5-1e6 like a footstep's. Measured on the studio graph's
+  RobotExpressive Sitting@0.4 (with its seat) -> stand, crouch, Idle at 4000 samples: at 100
+  every best run scored below the hard cut (f 2.6e-5 .. 2.8e-4 against 0.005 .. 0.023: no
+  transition); at 1000 all three found one (f 0.017, 0.11, 0.029).
 
 Why these numbers (measured; ``docs/moving.md``, README's *Moving sources*): sigma_J = 100 is
 calibrated on stand -> crouch; one simulated footstep's contact impacts alone make mu_J about
@@ -84,7 +91,8 @@ MOVING_SPEED = 0.25  # m/s, the motion speed (moving.state_speed) above which a 
 
 STILL, OUT_OF_MOTION, INTO_MOTION = "still", "out of motion", "into motion"
 OUT_OF_PLACE_CYCLE = "out of an in-place cycle"  # the source moves, its root does not travel
-CASES = (STILL, OUT_OF_MOTION, OUT_OF_PLACE_CYCLE, INTO_MOTION)
+OUT_OF_SUPPORT = "out of a supported pose"  # a still source resting on its own props (a seat)
+CASES = (STILL, OUT_OF_MOTION, OUT_OF_PLACE_CYCLE, INTO_MOTION, OUT_OF_SUPPORT)
 AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
 AUTO_SETTINGS = ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
 SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
@@ -112,6 +120,7 @@ DEFAULTS: dict[str, CaseDefaults] = {
                                      BalanceGains(), CrossfadeGuess()),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
                               BalanceGains(), CrossfadeGuess()),
+    OUT_OF_SUPPORT: CaseDefaults(replace(_STILL_SIGMAS, J=1000.0), None, None),
 }
 BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these in every case
 
@@ -126,6 +135,7 @@ class Motion:
     target_speed: float
     threshold: float = MOVING_SPEED
     source_root_speed: float | None = None  # m/s, the source root's travel (None: not measured)
+    source_props: int = 0  # boxes the source state brings (pipeline.motion.props)
 
     @property
     def moves(self) -> bool:
@@ -136,8 +146,10 @@ class Motion:
         """'out of motion (walk 1.18 m/s > 0.25 m/s, crouch 0.00 m/s <= 0.25 m/s)'."""
         root = "" if self.case != OUT_OF_PLACE_CYCLE else \
             f", its root {self.source_root_speed:.2f} m/s <= {self.threshold:g} m/s"
-        return f"{self.case} ({_compare(source, self.source_speed, self.threshold)}{root}, " \
-               f"{_compare(target, self.target_speed, self.threshold)})"
+        props = "" if self.case != OUT_OF_SUPPORT else \
+            f"{source} rests on its own {self.source_props} box(es); "
+        return f"{self.case} ({props}{_compare(source, self.source_speed, self.threshold)}" \
+               f"{root}, {_compare(target, self.target_speed, self.threshold)})"
 
 
 def _compare(name: str, speed: float, threshold: float) -> str:
@@ -145,13 +157,15 @@ def _compare(name: str, speed: float, threshold: float) -> str:
     return f"{name} {speed:.2f} m/s {op} {threshold:g} m/s"
 
 
-def case_of(source_moves: bool, target_moves: bool, source_travels: bool = True) -> str:
-    """The case of a transition whose source / target state moves (or not), and whose moving
-    source's root travels (a walk) or stays in place (an in-place walk cycle)."""
+def case_of(source_moves: bool, target_moves: bool, source_travels: bool = True,
+            source_supported: bool = False) -> str:
+    """The case of a transition whose source / target state moves (or not), whose moving
+    source's root travels (a walk) or stays in place (an in-place walk cycle), and whose still
+    source rests on its own props (a seat) or not."""
     if target_moves:
         return INTO_MOTION
     if not source_moves:
-        return STILL
+        return OUT_OF_SUPPORT if source_supported else STILL
     return OUT_OF_MOTION if source_travels else OUT_OF_PLACE_CYCLE
 
 
@@ -164,8 +178,9 @@ def classify(rig: str, source, target) -> Motion:
     """
     (src, src_root), (dst, _) = (_speeds(rig, s, end)
                                  for s, end in ((source, "source"), (target, "target")))
-    case = case_of(src > MOVING_SPEED, dst > MOVING_SPEED, src_root > MOVING_SPEED)
-    return Motion(case, src, dst, source_root_speed=src_root)
+    props = len(getattr(source, "boxes", ()) or ())  # a manifest state's own props
+    case = case_of(src > MOVING_SPEED, dst > MOVING_SPEED, src_root > MOVING_SPEED, props > 0)
+    return Motion(case, src, dst, source_root_speed=src_root, source_props=props)
 
 
 def _speeds(rig: str, state, end: str) -> tuple[float, float]:

@@ -19,7 +19,9 @@ import pytest
 from pipeline import defaults as policy
 from pipeline.paths import project_root
 
-STILL, OUT, CYCLE, INTO = (policy.DEFAULTS[c] for c in policy.CASES)
+STILL, OUT, CYCLE, INTO, SUPPORTED = (policy.DEFAULTS[c] for c in (
+    policy.STILL, policy.OUT_OF_MOTION, policy.OUT_OF_PLACE_CYCLE, policy.INTO_MOTION,
+    policy.OUT_OF_SUPPORT))
 NUM = r"([\d.]+)"
 
 
