@@ -73,3 +73,23 @@ def test_the_export_records_its_cut_and_the_report_rebuilds_that_clip(exported, 
     motion = build_motion(run_dir, row)
     assert motion.t_max == pytest.approx(cut["t_max"])
     assert motion.verdict == meta["verdict"]
+
+
+def test_export_cut_fitness_from_the_command_line_keeps_the_optimizers_cut(run_dir, tmp_path):
+    import shutil
+
+    from pipeline.cli import main
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("clips", "report"))
+    assert main(["export", str(copy), "--cut", "fitness", "--format", "glb"]) == 0
+    cut = json.loads((copy / "clips" / "stand-crouch" / "transition.json").read_text())["cut"]
+    assert cut["mode"] == "fitness" and cut["i_max"] == cut["fitness_i_max"] and cut["tried"] == 1
+
+
+def test_export_refuses_an_unknown_cut(run_dir, capsys):
+    from pipeline.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["export", str(run_dir), "--cut", "best"])
+    assert exit_.value.code == 2 and "invalid choice: 'best'" in capsys.readouterr().err
