@@ -71,10 +71,13 @@ def run_command(args: argparse.Namespace, out: Path) -> list[str]:
     return cmd
 
 
-def schedule(n: int, seed: int, runs: int) -> list[tuple[str, int]]:
+def schedule(n: int, seed: int, runs: int, *, spare: int = 0) -> list[tuple[str, int]]:
     """(kind, finished runs) of each interruption: the kinds in a shuffled round robin, each
-    delivered once the store holds that many finished runs, distinct counts from 1 to
-    ``runs`` - 1 in increasing order (ValueError when the graph has too few runs)."""
+    delivered once the store holds that many finished runs, distinct counts in increasing
+    order from 1 to ``runs`` - 1 - ``spare`` (as many of the ``spare`` runs kept back as the
+    graph allows: with a run per worker still to come, a worker is busy when the count is
+    reached; the last run of a tiny graph can end before a worker kill finds it). ValueError
+    when the graph has too few runs."""
     if n > runs - 1:
         raise ValueError(f"{n} interruptions need a graph of at least {n + 1} runs, "
                          f"this one has {runs}")
@@ -82,7 +85,8 @@ def schedule(n: int, seed: int, runs: int) -> list[tuple[str, int]]:
     kinds: list[str] = []
     while len(kinds) < n:
         kinds += [KINDS[i] for i in rng.permutation(len(KINDS))]
-    counts = np.sort(rng.choice(np.arange(1, runs), size=n, replace=False))
+    last = max(n, runs - 1 - max(spare, 0))
+    counts = np.sort(rng.choice(np.arange(1, last + 1), size=n, replace=False))
     return [(k, int(c)) for k, c in zip(kinds[:n], counts)]
 
 
@@ -156,7 +160,9 @@ def _interrupt(driver: subprocess.Popen, kind: str) -> bool:
 def soak(args: argparse.Namespace, out: Path, runs: int, log) -> dict:
     """Run the soaked sessions into ``out`` (their stderr to ``log``) for a graph of ``runs``
     runs; what was delivered and survived, and whether the last session completed the graph."""
-    cmd, plan = run_command(args, out), schedule(args.interruptions, args.seed, runs)
+    workers = args.workers or os.cpu_count() or 1
+    cmd = run_command(args, out)
+    plan = schedule(args.interruptions, args.seed, runs, spare=workers)
     survived, kinds = 0, []
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log)
     for kind, count in plan:

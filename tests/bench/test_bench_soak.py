@@ -41,6 +41,12 @@ def test_the_plan_takes_every_kind_in_turn_at_distinct_moments_of_the_graphs_pro
     assert [c for _, c in schedule(3, seed=0, runs=4)] == [1, 2, 3]
 
 
+def test_the_plan_keeps_a_run_per_worker_to_come_where_the_graph_allows():
+    assert all(c <= 53 for _, c in schedule(5, seed=0, runs=56, spare=2))
+    assert [c for _, c in schedule(3, seed=1, runs=6, spare=2)] == [1, 2, 3]
+    assert [c for _, c in schedule(3, seed=1, runs=5, spare=2)] == [1, 2, 3]  # none to spare
+
+
 def test_a_plan_needs_a_run_left_after_its_last_interruption():
     with pytest.raises(ValueError, match="at least 6 runs, this one has 5"):
         schedule(5, seed=0, runs=5)
