@@ -11,9 +11,9 @@ import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from pipeline.errors import ConfigError, ManifestError, suggest
+from pipeline.errors import ManifestError, suggest
 from pipeline.manifest.external import (
-    check_sampler_options, resolve_clip_ref, resolve_file, sampler_option_names,
+    check_sampler_options, resolve_clip_ref, sampler_option_names,
 )
 from pipeline.manifest.model import (
     AUTO, AUTO_SIGMAS, DEFAULT_FOOTSTEP_M, SAMPLERS, SCHEDULE_SAMPLERS, SIGMA_PARAMS, SINGLE,
@@ -26,12 +26,15 @@ from pipeline.limits import (
 )
 from pipeline import defaults as policy
 from pipeline.manifest import motion_defaults
-from pipeline.manifest.reader import NAME_RE, Table, check_number, describe
+from pipeline.manifest.reader import NAME_RE, Table, check_number, describe, wrap as _wrap
+from pipeline.manifest.scene import parse_boxes as _parse_boxes
+from pipeline.manifest.scene import parse_environment as _parse_environment
+from pipeline.manifest.scene import reason as _reason
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import GUESSES, CrossfadeGuess
 from pipeline.motion.tail import TrackedTail
 from pipeline.motion.params import MAX_DURATION
-from pipeline.motion.spec import Box, Environment, MeshProp, Sigmas
+from pipeline.motion.spec import Sigmas
 
 TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "states",
             "transitions", "environment", "schedules", "sampler", "pipeline", "export")
@@ -400,37 +403,6 @@ def _schedule_values(t: Table, vary: str) -> tuple[float, ...]:
                  for v in raw)
 
 
-def _reason(t: Table, key: str) -> str:
-    """An override key: true or a reason string -> the reason ("" when absent or false)."""
-    value = t.raw(key, "")
-    if isinstance(value, bool):
-        return "allowed" if value else ""
-    if not isinstance(value, str):
-        raise t.error(f"expected true or a reason string, got {describe(value)}", key)
-    return value
-
-
-def _parse_boxes(t: Table) -> tuple[Box, ...]:
-    """``boxes``: an array of tables of pos (3), size (3: half-sizes) and yaw (deg)."""
-    boxes = []
-    for b in t.tables("boxes"):
-        b.finish(("pos", "size", "yaw"))
-        boxes.append(_wrap(b, lambda: Box(b.numbers("pos", 3), b.numbers("size", 3),
-                                          b.number("yaw", 0.0))))
-    return tuple(boxes)
-
-
-def _parse_environment(t: Table, base: Path) -> Environment:
-    t.finish(("boxes", "meshes", "allow_start_overlap"))
-    boxes, meshes = list(_parse_boxes(t)), []
-    for m in t.tables("meshes"):
-        m.finish(("path", "pos", "yaw", "scale"))
-        path = resolve_file(m, "path", base, what="mesh file")
-        meshes.append(MeshProp(path, m.numbers("pos", 3, (0.0, 0.0, 0.0)), m.number("yaw", 0.0),
-                               m.number("scale", 1.0, positive=True)))
-    return Environment(tuple(boxes), tuple(meshes))
-
-
 def _parse_sampler_options(t: Table) -> tuple[tuple[str, float | int], ...]:
     """``[sampler]``: extra SamplerConfig fields (n_random and batch_size come from the run
     settings ``random_samples`` and ``batch_size``)."""
@@ -445,14 +417,3 @@ def _parse_sampler_options(t: Table) -> tuple[tuple[str, float | int], ...]:
         options.append((key, value))
     check_sampler_options(t, options)
     return tuple(sorted(options))
-
-
-def _wrap(t: Table, make):
-    """Re-raise a spec constructor's ConfigError with this table's file and key path."""
-    try:
-        return make()
-    except ManifestError:
-        raise
-    except ConfigError as exc:
-        field = (exc.field or "").split(".")[-1] or None
-        raise t.error(str(exc).split(": ", 1)[-1], field) from None

@@ -12,7 +12,7 @@ import math
 import re
 from typing import Any
 
-from pipeline.errors import ManifestError, suggest
+from pipeline.errors import ConfigError, ManifestError, suggest
 from pipeline.limits import over
 
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_.-]*$")
@@ -145,3 +145,14 @@ def check_number(value: Any, table: Table, name: str, *, positive: bool = False,
     if math.isnan(v) or (math.isinf(v) and not allow_inf) or (positive and v <= 0):
         raise table.error(f"expected {expected}, got {value}", name)
     return v
+
+
+def wrap(t: Table, make):
+    """Re-raise a spec constructor's ConfigError with this table's file and key path."""
+    try:
+        return make()
+    except ManifestError:
+        raise
+    except ConfigError as exc:
+        field = (exc.field or "").split(".")[-1] or None
+        raise t.error(str(exc).split(": ", 1)[-1], field) from None
