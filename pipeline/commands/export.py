@@ -38,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--skeleton", choices=("rig", "source"), default=None,
                         help="write the clips on the rig or on the states' character file's "
                              "own skeleton (default: the manifest's [export] skeleton)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="processes exporting transitions side by side (default: one "
+                             "per core; the files are the same for any number)")
     parser.add_argument("--validate", action="store_true",
                         help="run the Khronos glTF-Validator on the GLB files written")
     parser.add_argument("--variants", action="store_true",
@@ -59,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     with RunDirLock(args.run_dir):  # not while a driver writes the directory
         summary = export_run(args.run_dir, formats=args.format.split(","), fps=args.fps,
                              bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress,
-                             skeleton=args.skeleton, cut=args.cut)
+                             skeleton=args.skeleton, cut=args.cut, workers=args.workers)
         for name, reason in summary.skipped:
             print(f"skipped {name}: {reason}")
         for item in summary.exported:

@@ -182,16 +182,19 @@ def _export_setting(run_dir: str | Path, key: str, default: str, valid) -> str:
 def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
                bvh_scale: float = 100.0, end: str | None = None,
                progress_fn: ProgressFn | None = None, skeleton: str | None = None,
-               cut: str | None = None) -> ExportSummary:
+               cut: str | None = None, workers: int | None = None) -> ExportSummary:
     """Export every transition of ``run_dir`` into ``run_dir/clips/<transition>/``.
 
     formats: any of "glb", "bvh"; fps: export frame rate (Hz); bvh_scale: BVH units per metre
     (100 = centimetres); end: the end treatment ("planted", "inertialize", "linear"; None: the
     manifest's). skeleton: "rig" or "source" (None: the manifest's ``[export] skeleton``;
     ``on_source.py``). cut: "search" or "fitness" (None: the manifest's ``[export] cut``;
-    ``cut.py``). Raises StoreError when ``run_dir`` is not a run directory.
+    ``cut.py``). workers: processes exporting transitions side by side (None: one per core;
+    ``parallel.py``: the files are the same for any number). Raises StoreError when
+    ``run_dir`` is not a run directory.
     """
     from pipeline.clipend.options import CUTS, END_TREATMENTS
+    from pipeline.export.parallel import check_workers
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)
@@ -203,6 +206,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
                           field="--end")
     if cut is not None and cut not in CUTS:
         raise ConfigError(f"expected one of {', '.join(CUTS)}, got {cut!r}", field="--cut")
+    workers = check_workers(workers)
     specs, manifest_end = _specs(run_dir)
     end, cut = end or manifest_end, cut or export_cut(run_dir)
     skeleton = _check_skeleton(run_dir, skeleton)  # before anything is written
@@ -220,14 +224,19 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
         else:
             summary.exported.append(done)
             summary.no_transition.append(name)
-    for k, (name, row) in enumerate(best.items()):
-        try:
-            summary.exported.append(_export_one(run_dir, name, row, specs, formats, fps,
-                                                bvh_scale, end, skeleton, cut))
-        except PipelineError as exc:  # a missing clip file, ...: report it, export the rest
-            summary.skipped.append((name, str(exc)))
-        if progress_fn is not None:
-            progress_fn(k + 1, len(best), name)
+    from pipeline.export.parallel import map_ordered
+
+    tasks = [(run_dir, name, row, {row["run_id"]: specs[row["run_id"]]}
+              if row["run_id"] in specs else {}, formats, fps, bvh_scale, end, skeleton, cut)
+             for name, row in best.items()]
+    done = map_ordered(_export_task, tasks, workers=workers,
+                       progress_fn=None if progress_fn is None else
+                       (lambda k, n, task: progress_fn(k, n, task[1])))
+    for task, (exported, error) in zip(tasks, done):
+        if error is not None:  # a missing clip file, ...: report it, the rest are exported
+            summary.skipped.append((task[1], str(error)))
+        else:
+            summary.exported.append(exported)
     if "glb" in formats:  # the whole graph in one file for an engine (library.py)
         from pipeline.export.library import write_library
 
@@ -252,6 +261,11 @@ def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
         character_file([(st.name, st.clip) for st in states],
                        source=str(run_dir / "manifest.resolved.toml"))
     return skeleton
+
+
+def _export_task(task: tuple) -> ExportedTransition:
+    """One transition's export in a worker process (``parallel.map_ordered``)."""
+    return _export_one(*task)
 
 
 def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],

@@ -30,10 +30,37 @@ FILES = {"transition.glb", "transition.bvh", "preview.glb", "preview.bvh", "tran
 def test_writes_every_transition(exported, run_dir):
     summary, calls = exported
     assert [e.transition for e in summary.exported] == ["stand-crouch", "turn"]
-    assert calls == [(1, 2, "stand-crouch"), (2, 2, "turn")]
+    # one call as each transition is written, in the order they finish
+    assert [c[:2] for c in calls] == [(1, 2), (2, 2)]
+    assert sorted(c[2] for c in calls) == ["stand-crouch", "turn"]
     for e in summary.exported:
         assert e.folder == run_dir / "clips" / e.transition
         assert set(e.files) == FILES and all(p.is_file() for p in e.files.values())
+
+
+def test_the_files_do_not_depend_on_the_number_of_workers(exported, run_dir, tmp_path):
+    """The default export runs the transitions in worker processes (one per core); in this
+    process alone it writes the same bytes."""
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy, ignore=shutil.ignore_patterns("clips"))
+    alone = export_run(copy, workers=1)
+    assert [e.transition for e in alone.exported] == [e.transition for e in exported[0].exported]
+    for e in exported[0].exported:
+        for kind, path in e.files.items():
+            assert (copy / "clips" / e.transition / kind).read_bytes() == path.read_bytes(), \
+                (e.transition, kind)
+    assert (copy / "clips" / "graph.json").read_bytes() == \
+        (run_dir / "clips" / "graph.json").read_bytes()
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_a_bad_number_of_workers_is_refused(run_dir, workers):
+    from pipeline.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="--workers"):
+        export_run(run_dir, workers=workers)
 
 
 def test_sidecar(exported, run_dir):
