@@ -27,7 +27,7 @@ from reports.render import FrameRenderer, Shot
 from reports.smoothing import THESIS_WIDTH
 from reports.tables import build_panels, panel_table
 from reports.transitions import (
-    Motion, best_runs, build_motion, describe_failure, exported_record, no_transition_reason,
+    Motion, best_runs, exported_record, no_transition_reason, rebuild_task,
 )
 
 ProgressFn = Callable[[str, float], None]
@@ -143,10 +143,16 @@ def _samplers_intro(smoothing: int | None) -> str:
 def _transitions(data: RunData, mode: str, say: ProgressFn
                  ) -> tuple[list[sections.TransitionView], str, str]:
     """Transition cards' content, the renderer used and its note."""
+    from pipeline.parallel import map_ordered
+
     best = best_runs(data.runs, data.exports, data.root)
     views, motions = [], {}
-    for k, (name, row) in enumerate(best.items()):
-        say(f"rebuilding {name}", 0.15 + 0.3 * k / max(len(best), 1))
+    rows = {name: row for name, row in best.items() if row is not None}
+    done = map_ordered(rebuild_task, [(data.root, row) for row in rows.values()],
+                       progress_fn=lambda k, n, task: say(f"rebuilt {task[1]['transition']}",
+                                                          0.15 + 0.3 * k / max(n, 1)))
+    rebuilt = dict(zip(rows, (result for result, _ in done)))
+    for name, row in best.items():
         view = sections.TransitionView(name, row, files=_files(data, name),
                                        record=exported_record(data.root, name, row))
         if row is None:
@@ -154,10 +160,9 @@ def _transitions(data: RunData, mode: str, say: ProgressFn
         else:
             view.parts = goal_parts(row)
             view.goal_svg = goal_chart(view.parts)
-            try:
-                motions[name] = build_motion(data.root, row)
-            except Exception as exc:  # a missing clip file, an old run directory ...
-                view.error = describe_failure(exc)
+            motion, view.error = rebuilt[name]
+            if motion is not None:
+                motions[name] = motion
         views.append(view)
     say("rendering pictures", 0.5)
     specs, shots, plan = _plan_shots(motions)

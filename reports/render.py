@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.parallel import default_workers
 from reports.camera import Camera
 
 BACKENDS = ("egl", "osmesa")
@@ -83,24 +84,52 @@ class FrameRenderer:
         return Rendered(skeleton_frames(specs, shots), "skeleton", note)
 
     def _mujoco(self, backend: str, specs: list[str], shots: list[Shot]) -> list[np.ndarray]:
-        n_frames = sum(len(s.qpos) for s in shots)
-        timeout = self.timeout_s or 60.0 + 1.0 * n_frames
+        """Every shot rendered by ``reports.render_worker`` children, the shots split into one
+        run of consecutive shots per core (each shot's pixels depend on it alone)."""
+        chunks = split_shots(shots, default_workers(len(shots)))
+        timeout = self.timeout_s or 60.0 + 1.0 * max(sum(len(s.qpos) for s in c) for c in chunks)
+        env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+        root = str(Path(__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
         with tempfile.TemporaryDirectory(prefix="report-render-") as tmp:
-            job, out = Path(tmp) / "job.npz", Path(tmp) / "out.npz"
-            np.savez(job, **job_arrays(specs, shots))
-            env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
-            root = str(Path(__file__).resolve().parent.parent)
-            env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+            procs = []
+            for k, chunk in enumerate(chunks):
+                job, out = Path(tmp) / f"job{k}.npz", Path(tmp) / f"out{k}.npz"
+                np.savez(job, **job_arrays(specs, chunk))
+                procs.append((subprocess.Popen(
+                    [sys.executable, "-m", "reports.render_worker", str(job), str(out)],
+                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True),
+                    out, len(chunk)))
+            frames: list[np.ndarray] = []
             try:
-                proc = subprocess.run([sys.executable, "-m", "reports.render_worker", str(job),
-                                       str(out)], env=env, capture_output=True, text=True,
-                                      timeout=timeout)
-            except subprocess.TimeoutExpired:
-                raise RenderFailed(f"timed out after {timeout:.0f} s") from None
-            if proc.returncode != 0 or not out.is_file():
-                raise RenderFailed(_last_line(proc.stderr) or f"exit code {proc.returncode}")
-            with np.load(out, allow_pickle=False) as z:
-                return [z[f"shot{i}"] for i in range(len(shots))]
+                for proc, out, n in procs:
+                    try:
+                        _, err = proc.communicate(timeout=timeout)
+                    except subprocess.TimeoutExpired:
+                        raise RenderFailed(f"timed out after {timeout:.0f} s") from None
+                    if proc.returncode != 0 or not out.is_file():
+                        raise RenderFailed(_last_line(err) or f"exit code {proc.returncode}")
+                    with np.load(out, allow_pickle=False) as z:
+                        frames += [z[f"shot{i}"] for i in range(n)]
+            finally:
+                for proc, _, _ in procs:
+                    if proc.poll() is None:
+                        proc.kill()
+                        proc.wait()
+            return frames
+
+
+def split_shots(shots: list[Shot], n: int) -> list[list[Shot]]:
+    """``shots`` as at most ``n`` runs of consecutive shots with about equal frame counts."""
+    total = sum(len(s.qpos) for s in shots)
+    chunks: list[list[Shot]] = [[]]
+    done = 0
+    for s in shots:
+        if chunks[-1] and done >= total * len(chunks) / n and len(chunks) < n:
+            chunks.append([])
+        chunks[-1].append(s)
+        done += len(s.qpos)
+    return chunks
 
 
 def job_arrays(specs: list[str], shots: list[Shot]) -> dict[str, np.ndarray]:

@@ -107,6 +107,16 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
                           context_s=context_s)
 
 
+def rebuild_task(task: tuple[Path, dict]) -> tuple[Motion | None, str]:
+    """``build_motion(root, row)`` in a worker process (``pipeline.parallel.map_ordered``):
+    the motion and "", or None and why it could not be rebuilt (a missing clip file, an old
+    run directory ...: the card says so, the page goes on)."""
+    try:
+        return build_motion(*task), ""
+    except Exception as exc:  # noqa: BLE001 - any failure is one card's, shown on it
+        return None, describe_failure(exc)
+
+
 def describe_failure(exc: BaseException) -> str:
     """One line for the page when a motion cannot be rebuilt."""
     text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""

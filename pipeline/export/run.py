@@ -190,11 +190,11 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
     manifest's). skeleton: "rig" or "source" (None: the manifest's ``[export] skeleton``;
     ``on_source.py``). cut: "search" or "fitness" (None: the manifest's ``[export] cut``;
     ``cut.py``). workers: processes exporting transitions side by side (None: one per core;
-    ``parallel.py``: the files are the same for any number). Raises StoreError when
+    ``pipeline.parallel``: the files are the same for any number). Raises StoreError when
     ``run_dir`` is not a run directory.
     """
     from pipeline.clipend.options import CUTS, END_TREATMENTS
-    from pipeline.export.parallel import check_workers
+    from pipeline.parallel import check_workers
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)
@@ -224,7 +224,7 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
         else:
             summary.exported.append(done)
             summary.no_transition.append(name)
-    from pipeline.export.parallel import map_ordered
+    from pipeline.parallel import map_ordered
 
     tasks = [(run_dir, name, row, {row["run_id"]: specs[row["run_id"]]}
               if row["run_id"] in specs else {}, formats, fps, bvh_scale, end, skeleton, cut)
@@ -264,7 +264,7 @@ def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
 
 
 def _export_task(task: tuple) -> ExportedTransition:
-    """One transition's export in a worker process (``parallel.map_ordered``)."""
+    """One transition's export in a worker process (``pipeline.parallel.map_ordered``)."""
     return _export_one(*task)
 
 

@@ -1,14 +1,15 @@
-"""Export transitions side by side: one task per transition, in worker processes.
+"""Independent tasks side by side in worker processes: the export's transitions, the report's.
 
 A transition's export (simulate its best run again, search the cut, measure every candidate
-against the crossfade, encode its files) depends on nothing but its own run, so the
-transitions of a graph are exported in parallel on the machine's cores: ``map_ordered`` runs
-``fn(item)`` for every item in a pool of ``workers`` processes (``spawn``: a fresh interpreter,
-never a fork of a driver that holds Ray's threads) and returns the results in the items'
-order, whatever order they finish in, so what is written does not depend on the number of
-workers. ``workers=1`` runs in this process (no pool). ``fn`` must be a module-level function
-whose items and results pickle (plain data, the package's own dataclasses); a PipelineError it
-raises is handed back with its item (the others go on), any other exception is raised.
+against the crossfade, encode its files) and the report's rebuild of it depend on nothing but
+that transition's own run, so a graph's transitions are worked on in parallel on the
+machine's cores: ``map_ordered`` runs ``fn(item)`` for every item in a pool of ``workers``
+processes (``spawn``: a fresh interpreter, never a fork of a driver that holds Ray's threads)
+and returns the results in the items' order, whatever order they finish in, so what is written
+does not depend on the number of workers. ``workers=1`` runs in this process (no pool). ``fn``
+must be a module-level function whose items and results pickle (plain data, the package's own
+dataclasses); a PipelineError it raises is handed back with its item (the others go on), any
+other exception is raised.
 """
 
 from __future__ import annotations
