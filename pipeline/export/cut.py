@@ -13,7 +13,9 @@ thesis manifests) the export builds the clip at cuts from ``SEARCH_BEFORE`` s be
 when none is, the best of them by verdict (physics better > mixed > crossfade better), then by
 fewest missed targets, then the nearest. Every candidate is measured with the crossfade of its
 own length, so no target is relaxed; the clip is the same simulated trajectory, only cut
-elsewhere. ``cut = "fitness"`` keeps the fitness cut (the thesis's, 8.3).
+elsewhere. When every cut of the window falls (the fall begins before it), the cuts before the
+fall's first frame are tried too, latest first: the trajectory up to where it is still
+standing can still beat the crossfade. ``cut = "fitness"`` keeps the fitness cut (the thesis's, 8.3).
 
 Measured on the studio graph's best runs (``docs/export.md``): the fitness cut ships 9 of 56
 transitions physics better, the search 19.
@@ -83,6 +85,7 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
     ``at``: a cut frame already chosen (an export's, read back by the report), built as is."""
     from pipeline.clipend.clip import clip_of_rollout
     from pipeline.export.preview import clamp_to_limits
+    from pipeline.motion.falls import rollout_fall
     from pipeline.motion.goals import first_cut_frame
     from pipeline.quality.motion import measure_motion
     from pipeline.quality.verdict import PHYSICS_BETTER
@@ -101,12 +104,35 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
     if cut == "fitness" or not result.ok:
         return CutChoice(*build(result.i_max), result.i_max, cut, 1)
     first = first_cut_frame(rollout.times, problem.spec.min_duration)
-    best, best_rank, tried = None, None, 0
+    best, best_rank, tried = None, None, []
     for i in candidate_cuts(rollout.times, result.i_max, first, frame_s=1.0 / fps):
-        built, tried = build(i), tried + 1
-        rank = _rank(built[2], i - result.i_max)
-        if best_rank is None or rank < best_rank:
-            best, best_rank = built, rank
-        if built[2].verdict == PHYSICS_BETTER:
+        best, best_rank = _better(best, best_rank, build(i), i - result.i_max)
+        tried.append(i)
+        if best[2].verdict == PHYSICS_BETTER:
             break
-    return CutChoice(*best, result.i_max, cut, tried)
+    if best[2].fall:  # every cut tried falls: the same trajectory cut before its fall
+        for i in before_fall(rollout.times, rollout_fall(problem, rollout).frame, first,
+                             frame_s=1.0 / fps, tried=set(tried)):
+            best, best_rank = _better(best, best_rank, build(i), i - result.i_max)
+            tried.append(i)
+            if best[2].verdict == PHYSICS_BETTER:
+                break
+    return CutChoice(*best, result.i_max, cut, len(tried))
+
+
+def _better(best, best_rank, built, offset: int):
+    """The better of the best clip so far and a new one (``_rank``), with its rank."""
+    rank = _rank(built[2], offset)
+    return (built, rank) if best_rank is None or rank < best_rank else (best, best_rank)
+
+
+def before_fall(times: np.ndarray, fall_frame: int, first: int, *, frame_s: float,
+                tried: set[int]) -> list[int]:
+    """Simulation frames to try when every searched cut falls: those before the fall's first
+    frame ``fall_frame``, latest first, ``frame_s`` s apart, never before frame ``first`` nor
+    already ``tried`` (none when the simulation does not fall, ``fall_frame`` < 0)."""
+    if fall_frame < 1:
+        return []
+    dt = float(times[1] - times[0]) if len(times) > 1 else frame_s
+    step = max(1, int(round(frame_s / dt)))
+    return [i for i in range(fall_frame - 1, first - 1, -step) if i not in tried]

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.export.cut import candidate_cuts, choose_cut
+from pipeline.export.cut import before_fall, candidate_cuts, choose_cut
 from pipeline.jobs import spec_from_json
 from pipeline.motion import build_problem
 from pipeline.quality.verdict import PHYSICS_BETTER, SEVERITY
@@ -26,6 +26,14 @@ def test_candidates_stay_after_the_first_cut_frame_and_inside_the_simulation():
     cuts = candidate_cuts(TIMES, 95, 92, frame_s=1 / 30, before=0.3, after=0.4)
     assert cuts == [95, 97, 93, 99]
     assert candidate_cuts(TIMES[:1], 0, 0, frame_s=1 / 30) == [0]
+
+
+def test_when_every_cut_falls_the_cuts_before_the_fall_are_tried_latest_first():
+    """A trajectory that falls at frame 20 (60 Hz) can still ship cut at frame 19 or before,
+    one 30 Hz export frame apart, never before the first cut frame nor twice."""
+    assert before_fall(TIMES, 20, 12, frame_s=1 / 30, tried={17}) == [19, 15, 13]
+    assert before_fall(TIMES, 20, 25, frame_s=1 / 30, tried=set()) == []  # falls too soon
+    assert before_fall(TIMES, -1, 0, frame_s=1 / 30, tried=set()) == []  # never falls
 
 
 @pytest.fixture(scope="module")
