@@ -48,12 +48,13 @@ class CutChoice:
     fitness_i_max: int
     mode: str
     tried: int
+    arrival: float = 0.0  # s: the arrival on the target's run-in (pipeline.clipend.arrival)
 
     def describe(self) -> dict:
         """The cut as JSON for ``transition.json``: frames are the simulation's."""
         return {"mode": self.mode, "i_max": int(self.result.i_max),
                 "t_max": float(self.result.t_max), "fitness_i_max": int(self.fitness_i_max),
-                "tried": int(self.tried)}
+                "tried": int(self.tried), "arrival_s": float(self.arrival)}
 
 
 def candidate_cuts(times: np.ndarray, i_fit: int, first: int, *, frame_s: float,
@@ -80,9 +81,11 @@ def _rank(motion, offset: int) -> tuple:
 
 
 def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
-               cut: str = DEFAULT_CUT, at: int | None = None) -> CutChoice:
+               cut: str = DEFAULT_CUT, at: int | None = None,
+               arrival: float = 0.0) -> CutChoice:
     """The clip to ship for a simulated ``rollout`` scored as ``result`` (module docstring);
-    ``at``: a cut frame already chosen (an export's, read back by the report), built as is."""
+    ``at``, ``arrival``: a cut frame and an arrival (s) already chosen (an export's, read back
+    by the report), built as they are."""
     from pipeline.clipend.clip import clip_of_rollout
     from pipeline.export.preview import clamp_to_limits
     from pipeline.motion.falls import rollout_fall
@@ -92,39 +95,54 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
 
     check_cut(cut)
 
-    def build(i: int):
+    def build(i: int, a: float = 0.0):
         r = result if i == result.i_max else dataclasses.replace(
             result, i_max=int(i), t_max=float(rollout.times[i]))
         clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, r, fps=fps,
-                                                        name=name, end=end))
+                                                        name=name, end=end, arrival=a))
         return clip, clamped, measure_motion(problem, rollout, r, clip, end=end), r
 
     if at is not None and result.ok and 0 <= at < len(rollout.times):
-        return CutChoice(*build(at), result.i_max, cut, 1)
+        return CutChoice(*build(at, arrival), result.i_max, cut, 1, arrival)
     if cut == "fitness" or not result.ok:
         return CutChoice(*build(result.i_max), result.i_max, cut, 1)
     first = first_cut_frame(rollout.times, problem.spec.min_duration)
-    best, best_rank, tried = None, None, []
-    for i in candidate_cuts(rollout.times, result.i_max, first, frame_s=1.0 / fps):
-        best, best_rank = _better(best, best_rank, build(i), i - result.i_max)
-        tried.append(i)
-        if best[2].verdict == PHYSICS_BETTER:
-            break
-    if best[2].fall:  # every cut tried falls: the same trajectory cut before its fall
-        for i in before_fall(rollout.times, rollout_fall(problem, rollout).frame, first,
-                             frame_s=1.0 / fps, tried=set(tried)):
-            best, best_rank = _better(best, best_rank, build(i), i - result.i_max)
-            tried.append(i)
-            if best[2].verdict == PHYSICS_BETTER:
-                break
-    return CutChoice(*best, result.i_max, cut, len(tried))
+    arrivals = arrival_options(problem, end, fps)
+    best, tried = None, []
+
+    def search(cuts) -> bool:
+        nonlocal best
+        for i in cuts:
+            for a in arrivals:
+                best = _better(best, (build(i, a), a), i - result.i_max)
+                tried.append(i)
+                if best[0][0][2].verdict == PHYSICS_BETTER:
+                    return True
+        return False
+
+    done = search(candidate_cuts(rollout.times, result.i_max, first, frame_s=1.0 / fps))
+    if not done and best[0][0][2].fall:  # every cut falls: the trajectory before its fall
+        search(before_fall(rollout.times, rollout_fall(problem, rollout).frame, first,
+                           frame_s=1.0 / fps, tried=set(tried)))
+    (built, a), _ = best
+    return CutChoice(*built, result.i_max, cut, len(tried), a)
 
 
-def _better(best, best_rank, built, offset: int):
-    """The better of the best clip so far and a new one (``_rank``), with its rank."""
-    rank = _rank(built[2], offset)
-    return (built, rank) if best_rank is None or rank < best_rank else (best, best_rank)
+def arrival_options(problem, end: str, fps: float) -> tuple[float, ...]:
+    """The arrivals (s) to try at every cut: none, and for the ``planted`` end into a target
+    that moves, ``ARRIVAL_TIME`` (``pipeline.clipend.arrival``)."""
+    from pipeline.clipend import arrival
 
+    if end != "planted" or not arrival.target_moves(problem, fps):
+        return (0.0,)
+    return (0.0, arrival.ARRIVAL_TIME)
+
+
+def _better(best, built, offset: int):
+    """The better of ``best`` ((candidate, rank) or None) and the new ``built`` candidate
+    ((clip, clamped, motion, result), arrival) by ``_rank``, with its rank."""
+    rank = _rank(built[0][2], offset)
+    return (built, rank) if best is None or rank < best[1] else best
 
 def before_fall(times: np.ndarray, fall_frame: int, first: int, *, frame_s: float,
                 tried: set[int]) -> list[int]:
