@@ -20,7 +20,8 @@ are on the ground stay there (``docs/export.md``, "The end").
    ``hold_feet`` the legs' IK and the guard's height change are faded in over the window's
    first ``RAMP_TIME`` (the IK's solution for the simulated feet is not the simulated leg, so
    the first frame would jump), and what is then below the floor is raised once more
-   (``ground.raise_window``).
+   (``ground.raise_window``). The smoothed height change fades out over the last
+   ``GUARD_SMOOTHING`` + 1 frames, into the goal pose's own height at the last frame.
 
 The last frame is the goal pose exactly. Times in s, positions in m, angles in rad.
 """
@@ -111,6 +112,11 @@ def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.nd
             dz[k] += step
     if np.any(dz):
         smooth = envelope(dz, GUARD_SMOOTHING)
+        # and faded out into the last frame, which is the goal pose as it is: a lowering
+        # carried up to the frame before it snaps there (crouch -> stand: 4 mm of hips, 10
+        # degrees of a near-straight knee in one frame)
+        m = GUARD_SMOOTHING + 1
+        smooth *= 1.0 - hermite5((np.arange(len(out)) - (len(out) - 1 - m)) / m)[0]
         for k in frames:
             q = base[k].copy()
             q[2] += smooth[k]
