@@ -59,3 +59,31 @@ def test_filmstrip_and_animation(spec_json, shot):
     anim = preview_frames(frames, frames[::-1], ("Physics", "Crossfade"), (0, 1))
     uri, size, fmt = animation_uri(anim, 15.0)
     assert uri.startswith("data:image/") and size > 100 and fmt in ("WebP", "GIF")
+
+
+def test_shots_split_into_runs_of_about_equal_frames_in_order(shot):
+    from reports.render import split_shots
+
+    shots = [Shot(0, np.repeat(shot.qpos[:1], n, axis=0), shot.camera, SIZE)
+             for n in (8, 8, 30, 30, 8, 8, 30, 30)]
+    for n in (1, 2, 3, 8, 20):
+        chunks = split_shots(shots, n)
+        assert [s for c in chunks for s in c] == shots  # every shot once, in order
+        assert 1 <= len(chunks) <= n and all(chunks)
+    assert [[len(s.qpos) for s in c] for c in split_shots(shots, 2)] == [[8, 8, 30, 30]] * 2
+
+
+def test_mujoco_frames_do_not_depend_on_how_the_shots_are_split(spec_json, shot, monkeypatch):
+    """The render workers each take a run of shots; one worker renders the same pixels."""
+    import reports.render as render
+
+    shots = [shot, Shot(0, shot.qpos[::-1], shot.camera, SIZE), shot]
+    try:
+        split = FrameRenderer("mujoco").render([spec_json] * 1, shots).frames
+    except RenderFailed as exc:
+        pytest.skip(f"no OpenGL backend here: {exc}")
+    monkeypatch.setattr(render, "default_workers", lambda n: 1)
+    alone = FrameRenderer("mujoco").render([spec_json], shots).frames
+    assert len(split) == len(alone) == 3
+    for a, b in zip(split, alone):
+        np.testing.assert_array_equal(a, b)
