@@ -15,7 +15,10 @@ are on the ground stay there (``docs/export.md``, "The end").
 4. feet: each foot held, slid or stepped to the goal pose's foot (``feet``), the ankle put
    there by two-bone leg IK (``leg_ik``).
 5. ground: a frame whose body dips below its floor (``ground.floors``) is raised, one whose
-   grounded foot is out of reach is lowered to it; those height changes are smoothed over
+   grounded foot is out of reach is lowered to it, by at most ``MAX_LOWER`` (a foot the legs
+   cannot reach from there stays short: into RobotExpressive's Running, whose long stride
+   the feet's straight world-space paths cannot follow, the unbounded guard dropped the hips
+   by 0.4 m mid-clip and snapped them back); those height changes are smoothed over
    +-``GUARD_SMOOTHING`` frames (a raise never made smaller) and the legs solved again. With
    ``hold_feet`` the legs' IK and the guard's height change are faded in over the window's
    first ``RAMP_TIME`` (the IK's solution for the simulated feet is not the simulated leg, so
@@ -39,6 +42,7 @@ from pipeline.clipend.leg_ik import LegSolver, solver_for
 from pipeline.clipend.window import bone_offset, pose_difference, window_length
 
 GROUND_PASSES = 3
+MAX_LOWER = 0.05  # m: the most the guard lowers the hips to reach a foot
 RAMP_TIME = 0.15  # s: the held feet's IK fades in over this much of the window's start
 
 
@@ -104,8 +108,8 @@ def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.nd
             short = shortfall(solver, paths, out[k], goals[int(k)])
             if dip > 1e-6:  # never below the ground: raise the body
                 step = dip
-            elif short > 1e-4:  # a grounded foot out of reach: lower the hips to it
-                step = -short
+            elif short > 1e-4 and dz[k] > -MAX_LOWER:  # a grounded foot out of reach:
+                step = -min(short, MAX_LOWER + dz[k])  # lower the hips to it, so far
             else:
                 break
             out[k, 2] += step
