@@ -94,7 +94,8 @@ def _variants(args: argparse.Namespace, progress) -> tuple[list, list]:
 
     formats = [f for f in args.format.split(",") if f.strip()]
     result = export_variants(args.run_dir, formats=formats, fps=args.fps,
-                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress)
+                             bvh_scale=args.bvh_scale, end=args.end, progress_fn=progress,
+                             cut=args.cut)
     for transition, name, reason in result.skipped:
         print(f"skipped variant {transition} {name}: {reason}")
     for item in result.exported:

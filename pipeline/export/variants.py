@@ -10,8 +10,8 @@ every schedule, sampler and repeat of that step (highest ``best_fitness``, then 
 - ``<vary>=<value>.json``: the sidecar of ``transition.json`` (``sidecar.py``) plus
   ``"variant": {"vary", "value", "label"}`` and no preview.
 
-Clips are made exactly as ``export_run`` makes ``transition.glb`` (same end treatment, the
-joint limits clamped). Files of an earlier export that are no longer a variant (a value taken
+Clips are made exactly as ``export_run`` makes ``transition.glb`` (same end treatment and cut,
+``cut.py``: the sidecar's ``cut`` says where; the joint limits clamped). Files of an earlier export that are no longer a variant (a value taken
 out of the schedule) are removed. The report shows the variants side by side with their
 metrics (``reports.variants``).
 """
@@ -76,15 +76,17 @@ def variant_rows(runs) -> dict[str, dict[str, dict]]:
 
 def export_variants(run_dir: str | Path, *, formats=("glb",), fps: float = 30.0,
                     bvh_scale: float = 100.0, end: str | None = None,
-                    progress_fn: ProgressFn | None = None) -> VariantSummary:
-    """Write every transition's variants (see the module docstring) into ``run_dir``."""
-    from pipeline.export.run import _specs, check_formats
+                    progress_fn: ProgressFn | None = None,
+                    cut: str | None = None) -> VariantSummary:
+    """Write every transition's variants (see the module docstring) into ``run_dir``; ``end``
+    and ``cut`` as ``export_run``'s (None: the manifest's)."""
+    from pipeline.export.run import _specs, check_formats, export_cut
     from pipeline.store import load_runs
 
     run_dir = Path(run_dir)
     formats = check_formats(formats)
     specs, manifest_end = _specs(run_dir)
-    end = end or manifest_end
+    end, cut = end or manifest_end, cut or export_cut(run_dir)
     variants = variant_rows(load_runs(run_dir))
     summary = VariantSummary()
     total = sum(len(v) for v in variants.values())
@@ -95,7 +97,7 @@ def export_variants(run_dir: str | Path, *, formats=("glb",), fps: float = 30.0,
         for name, row in rows.items():
             try:
                 item = _export_variant(run_dir, folder, transition, name, row, specs, formats,
-                                       fps, bvh_scale, end)
+                                       fps, bvh_scale, end, cut)
                 summary.exported.append(item)
                 written.update(item.files.values())
             except PipelineError as exc:  # a clip file that moved, ...: report, go on
@@ -109,19 +111,21 @@ def export_variants(run_dir: str | Path, *, formats=("glb",), fps: float = 30.0,
 
 def _export_variant(run_dir: Path, folder: Path, transition: str, name: str, row: dict,
                     specs: dict, formats: tuple[str, ...], fps: float, bvh_scale: float,
-                    end: str) -> ExportedVariant:
-    from pipeline.export.preview import clamp_to_limits
+                    end: str, cut: str = "search") -> ExportedVariant:
+    from pipeline.export.cut import choose_cut
     from pipeline.export.run import _encode
     from pipeline.export.sidecar import sidecar
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
-    from pipeline.clipend.clip import transition_clip
     from pipeline.store import atomic_write_bytes
 
     spec = specs.get(row["run_id"]) or spec_from_json(row["spec_json"])
     x = np.load(run_dir / row["best_path"], allow_pickle=False)
-    clip, clamped = clamp_to_limits(transition_clip(build_problem(spec), x, fps=fps,
-                                                    name=f"{transition} {name}", end=end))
+    problem = build_problem(spec)
+    rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
+    chosen = choose_cut(problem, rollout, problem.score(rollout), fps=fps,
+                        name=f"{transition} {name}", end=end, cut=cut)
+    clip, clamped = chosen.clip, chosen.clamped
     on_source = _on_source(run_dir, spec, clip, row)
     encoded = {fmt: (on_source.encode("transition", fmt) if on_source and fmt in on_source.formats
                      else _encode(clip, fmt, bvh_scale)) for fmt in formats}
@@ -134,6 +138,7 @@ def _export_variant(run_dir: Path, folder: Path, transition: str, name: str, row
     if on_source:
         meta["skeleton"] = on_source.describe()
     meta["variant"] = {"vary": row["vary"], "value": float(row["value"]), "label": name}
+    meta["cut"] = chosen.describe()
     files["variant.json"] = folder / f"{name}.json"
     atomic_write_bytes(files["variant.json"], (json.dumps(meta, indent=2) + "\n").encode())
     return ExportedVariant(transition, name, str(row["run_id"]), float(row["best_fitness"]),

@@ -70,6 +70,10 @@ def test_export_variants_writes_a_glb_and_a_sidecar_per_step(sweep_dir):
             chosen[name]["value"]
         assert meta["files"] == {"variant.glb": f"{name}.glb"}
         assert (folder / f"{name}.glb").read_bytes()[:4] == b"glTF"
+        # cut as the transition's own clip is: searched near the optimizer's cut
+        assert meta["cut"]["mode"] == "search" and meta["cut"]["tried"] >= 1
+        t_cut, clip = meta["cut"]["t_max"], meta["clip"]
+        assert t_cut - 1e-9 <= clip["duration"] < t_cut + 1 / clip["fps"] + 1e-9
 
 
 def test_variant_glbs_pass_the_gltf_validator(sweep_dir, validator):
