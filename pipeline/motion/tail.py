@@ -55,9 +55,7 @@ def clip_targets(clip, at: float, tail: TrackedTail, dt: float,
     n = the tail's physics steps of ``dt`` s), clamped to the clip's end and the joint range
     (J, 2)."""
     n = max(1, int(round(tail.duration / dt)))
-    import os
-    start = at - n * dt if os.environ.get("TAIL_ARRIVE") else at
-    t = np.clip(start + tail.lead + np.arange(n) * dt, 0.0, clip.duration)
+    t = np.minimum(at + tail.lead + np.arange(n) * dt, clip.duration)
     angles = np.array([clip.sample(float(ti))[7:] for ti in t])
     return np.clip(angles, joint_range[:, 0], joint_range[:, 1])
 
