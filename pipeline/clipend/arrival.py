@@ -10,8 +10,8 @@ into the target clip's own frames leading up to its enter time (the *run-in*: th
 ``enter - (T - t)``, placed rigidly so its enter frame is the clip's last frame), with a
 quintic weight rising from 0 to 1 with zero slope and curvature at both ends: the last frame
 is unchanged, and the clip arrives with the target's own frame-to-frame motion, foot phase
-included. For a target that does not move over that time (a still pose) the run-in is the goal
-pose itself and nothing is blended.
+included. A target that does not move over that time (a still pose, ``target_moves``) is not
+arrived on: its run-in is the goal pose itself.
 
 The arrival is one of the variants the export's cut search tries at every cut
 (``pipeline.export.cut``): it ships where it meets the targets the plain end misses (its blend
@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from pipeline.clipend.curves import hermite5
-from pipeline.clips import load_clip
+from pipeline.clips import state_clip
 from pipeline.clips.state import heading_of
 
 ARRIVAL_TIME = 0.3  # s: the blend into the target's run-in (measured: 0.15, 0.3, 0.5)
@@ -37,8 +37,7 @@ def run_in(problem, times: np.ndarray, goal: np.ndarray) -> np.ndarray:
     clamped to the clip, turned about the vertical and moved so its frame at T is ``goal``'s
     root (``goal`` (7 + J,): the clip's last frame)."""
     spec = problem.spec
-    clip = load_clip(spec.target.clip, rig=spec.rig,
-                     bone_map=dict(spec.target.bone_map) if spec.target.bone_map else None)
+    clip = state_clip(spec.target, spec.rig)
     at = float(spec.target.at)
     ref = clip.sample(at)
     yaw = heading_of(goal) - heading_of(ref)
@@ -72,20 +71,13 @@ def arrive(model, frames: np.ndarray, times: np.ndarray, target: np.ndarray, *,
     return out
 
 
-def moves(solver, target: np.ndarray, times: np.ndarray, span: float | None = None) -> bool:
-    """Whether the run-in's bones move more than ``STILL_M`` over its last ``span`` s."""
-    from pipeline.clipend.window import bone_offset
-
-    span = ARRIVAL_TIME if span is None else span
-    first = int(np.searchsorted(times, float(times[-1]) - span - 1e-9))
-    return bone_offset(solver, target[first], target[-1]) > STILL_M
-
-
 def target_moves(problem, fps: float) -> bool:
     """Whether ``problem``'s target clip moves over the ``ARRIVAL_TIME`` s before its enter
-    time (``moves`` on its run-in at ``fps`` Hz): only then is an arrival worth trying."""
+    time (a bone of its run-in at ``fps`` Hz moves more than ``STILL_M``): only then is an
+    arrival worth trying."""
     from pipeline.clipend.leg_ik import solver_for
+    from pipeline.clipend.window import bone_offset
 
     times = np.arange(int(round(ARRIVAL_TIME * fps)) + 1) / fps
-    return moves(solver_for(problem.rig.name),
-                 run_in(problem, times, problem.goal.state.qpos), times)
+    frames = run_in(problem, times, problem.goal.state.qpos)
+    return bone_offset(solver_for(problem.rig.name), frames[0], frames[-1]) > STILL_M

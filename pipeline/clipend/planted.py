@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.clipend.arrival import arrive, moves, run_in
+from pipeline.clipend.arrival import arrive, run_in
 from pipeline.clips.clip import Clip
 from pipeline.clipend.frames import sim_frames
 from pipeline.clipend.ground import lift_above_ground
@@ -32,7 +32,8 @@ def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, 
     """The ``planted`` end's frames (F, 7 + J) at ``times`` (F,) s for the simulated motion
     ``sim`` ending on ``goal`` (7 + J,), placed on the planted foot unless ``place`` is False
     (the "goal" anchor keeps the literal goal placement); with ``arrival`` > 0 its last
-    ``arrival`` s join the target clip's run-in (``arrival``) when the target moves."""
+    ``arrival`` s join the target clip's run-in (``arrival``; the cut search asks for it only
+    into a target that moves, ``arrival.target_moves``)."""
     solver, window = solver_for(problem.rig.name), None
     if place:
         goal, window = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
@@ -41,7 +42,5 @@ def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, 
                       target_velocity(problem, solver.model, dt),
                       ground_velocity=True, hold_feet=True, window=window)
     if arrival > 0:
-        target = run_in(problem, times, out[-1])
-        if moves(solver, target, times, arrival):
-            out = arrive(solver.model, out, times, target, span=arrival)
+        out = arrive(solver.model, out, times, run_in(problem, times, out[-1]), span=arrival)
     return lift_above_ground(solver, out)

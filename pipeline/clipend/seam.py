@@ -20,7 +20,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from pipeline.clips import load_clip
+from pipeline.clips import state_clip
 from pipeline.clips.state import heading_of
 
 
@@ -29,8 +29,7 @@ def target_velocity(problem, model, dt: float) -> np.ndarray:
     (one export frame) after ``problem``'s enter time, turned like its goal state (the root's linear velocity is in
     the world frame, so it turns; the angular one is in the root's frame, so it does not)."""
     spec = problem.spec
-    clip = load_clip(spec.target.clip, rig=spec.rig,
-                     bone_map=dict(spec.target.bone_map) if spec.target.bone_map else None)
+    clip = state_clip(spec.target, spec.rig)
     at = float(spec.target.at)
     a, b = (at, at + dt) if at + dt <= clip.duration + 1e-9 else (max(at - dt, 0.0), at)
     qa, qb = clip.sample(a), clip.sample(b)

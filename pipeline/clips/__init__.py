@@ -17,7 +17,7 @@ from pipeline.errors import ClipError
 from pipeline.paths import builtin_clips_dir
 from pipeline.shipped import clip_key, lookup
 
-__all__ = ["Clip", "Kinematics", "State", "builtin_clip_names", "heading_of", "load_clip",
+__all__ = ["Clip", "Kinematics", "State", "builtin_clip_names", "heading_of", "load_clip", "state_clip",
            "state_at"]
 
 _CACHE: dict[tuple, Clip] = {}
@@ -25,6 +25,12 @@ _CACHE: dict[tuple, Clip] = {}
 
 def builtin_clip_names() -> list[str]:
     return sorted(p.stem for p in builtin_clips_dir().glob("*.toml"))
+
+
+def state_clip(state, rig: str) -> Clip:
+    """The clip of a state (anything with ``clip`` and ``bone_map``: a ``ClipState``, a
+    manifest state) on ``rig``, through ``load_clip``'s cache."""
+    return load_clip(state.clip, rig=rig, bone_map=dict(state.bone_map) or None)
 
 
 def load_clip(ref: str, *, rig: str = "humanoid30", base_dir: str | Path | None = None,

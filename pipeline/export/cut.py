@@ -95,37 +95,42 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
 
     check_cut(cut)
 
-    def build(i: int, a: float = 0.0):
+    def build(i: int, a: float = 0.0) -> CutChoice:
         r = result if i == result.i_max else dataclasses.replace(
             result, i_max=int(i), t_max=float(rollout.times[i]))
         clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, r, fps=fps,
                                                         name=name, end=end, arrival=a))
-        return clip, clamped, measure_motion(problem, rollout, r, clip, end=end), r
+        return CutChoice(clip, clamped, measure_motion(problem, rollout, r, clip, end=end), r,
+                         result.i_max, cut, 1, a)
 
     if at is not None and result.ok and 0 <= at < len(rollout.times):
-        return CutChoice(*build(at, arrival), result.i_max, cut, 1, arrival)
+        return build(at, arrival)
     if cut == "fitness" or not result.ok:
-        return CutChoice(*build(result.i_max), result.i_max, cut, 1)
+        return build(result.i_max)
     first = first_cut_frame(rollout.times, problem.spec.min_duration)
     arrivals = arrival_options(problem, end, fps)
-    best, tried = None, []
+    best, best_rank, tried = None, None, []
 
     def search(cuts) -> bool:
-        nonlocal best
+        """Build the clips at ``cuts`` (each with every arrival) until one is physics
+        better; keep the best by ``_rank``."""
+        nonlocal best, best_rank
         for i in cuts:
             for a in arrivals:
-                best = _better(best, (build(i, a), a), i - result.i_max)
+                built = build(i, a)
+                rank = _rank(built.motion, i - result.i_max)
+                if best_rank is None or rank < best_rank:
+                    best, best_rank = built, rank
                 tried.append(i)
-                if best[0][0][2].verdict == PHYSICS_BETTER:
+                if best.motion.verdict == PHYSICS_BETTER:
                     return True
         return False
 
     done = search(candidate_cuts(rollout.times, result.i_max, first, frame_s=1.0 / fps))
-    if not done and best[0][0][2].fall:  # every cut falls: the trajectory before its fall
+    if not done and best.motion.fall:  # every cut falls: the trajectory before its fall
         search(before_fall(rollout.times, rollout_fall(problem, rollout).frame, first,
                            frame_s=1.0 / fps, tried=set(tried)))
-    (built, a), _ = best
-    return CutChoice(*built, result.i_max, cut, len(tried), a)
+    return dataclasses.replace(best, tried=len(tried))
 
 
 def arrival_options(problem, end: str, fps: float) -> tuple[float, ...]:
@@ -137,12 +142,6 @@ def arrival_options(problem, end: str, fps: float) -> tuple[float, ...]:
         return (0.0,)
     return (0.0, arrival.ARRIVAL_TIME)
 
-
-def _better(best, built, offset: int):
-    """The better of ``best`` ((candidate, rank) or None) and the new ``built`` candidate
-    ((clip, clamped, motion, result), arrival) by ``_rank``, with its rank."""
-    rank = _rank(built[0][2], offset)
-    return (built, rank) if best is None or rank < best[1] else best
 
 def before_fall(times: np.ndarray, fall_frame: int, first: int, *, frame_s: float,
                 tried: set[int]) -> list[int]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.clips import Clip, heading_of, load_clip
+from pipeline.clips import Clip, heading_of, state_clip
 from pipeline.rig import load_rig
 
 CONTEXT_S = 1.0
@@ -32,8 +32,7 @@ def clamp_to_limits(clip: Clip) -> tuple[Clip, dict[str, float]]:
 
 
 def _clip_of(state, rig: str) -> Clip:
-    bone_map = dict(state.bone_map) if state.bone_map else None
-    return load_clip(state.clip, rig=rig, bone_map=bone_map)
+    return state_clip(state, rig)
 
 
 def _place(frames: np.ndarray, raw: np.ndarray, goal: np.ndarray) -> np.ndarray:

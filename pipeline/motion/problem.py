@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pipeline.clips import Kinematics, State, load_clip, state_at
+from pipeline.clips import Kinematics, State, state_at, state_clip
 from pipeline.motion import goals
 from pipeline.motion.guesses import crossfade_controls
 from pipeline.motion.params import ParameterSpace, control_curve, knots
@@ -140,8 +140,7 @@ def _above_ground(start: State, rig_name: str) -> State:
 
 
 def _clip(state, rig_name):
-    bone_map = dict(state.bone_map) if state.bone_map else None
-    return load_clip(state.clip, rig=rig_name, bone_map=bone_map)
+    return state_clip(state, rig_name)
 
 
 def _goal_transform(start: State, target: State, spec: TransitionSpec):

@@ -80,11 +80,9 @@ class Motion:
 
 def state_clips(spec):
     """The (source, target) clips of a transition spec, on its rig."""
-    from pipeline.clips import load_clip
+    from pipeline.clips import state_clip
 
-    src = load_clip(spec.source.clip, rig=spec.rig, bone_map=dict(spec.source.bone_map) or None)
-    tgt = load_clip(spec.target.clip, rig=spec.rig, bone_map=dict(spec.target.bone_map) or None)
-    return src, tgt
+    return state_clip(spec.source, spec.rig), state_clip(spec.target, spec.rig)
 
 
 def measure_motion(problem, rollout, result, clip, *, end: str,
