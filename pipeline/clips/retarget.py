@@ -13,7 +13,7 @@ position and rotation per frame and at rest, in the file's own frame and units. 
    ``as_davenport``, intrinsic; the second solution when it fits the limits better), the twist
    about the axis for a 1-hinge joint; then clamps to the limits and reports the amounts;
 6. places the root: hip centre scaled by the leg-length ratio, then the clip grounded (one
-   constant) unless the file's skeleton is the rig's own (our exports read back exactly).
+   constant, and the frames that still sink lifted out of the floor: ``grounding.py``) unless the file's skeleton is the rig's own (our exports read back exactly).
 
 Quaternions here are scipy's (x, y, z, w); the Clip's root quaternion is MuJoCo's (w, x, y, z).
 """
@@ -23,7 +23,6 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field, replace
 
-import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -296,9 +295,9 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
     m, dropped = (m, False) if same else drop_lead_in(m)
     qpos, hips, clamped = solve_tree(m, idx, sk, axes, rest_alignment(m, idx, sk, axes))
     scale, unit, unit_note = _root(m, idx, sk, axes, hips, qpos, scale)
-    shift = ground_shift(sk.rig, qpos) if ground and not same else 0.0
-    qpos[:, 2] += shift
+    shift, lift = _ground(sk.rig, qpos, m.fps) if ground and not same else (0.0, [])
     report = _report(mapping, clamped, scale, unit, unit_note, shift, same, m)
+    report["ground_lift"] = {"fps": m.fps, "frames": lift}
     notes = {"retarget": {**report, "dropped_first_frame": dropped},
              "source": {"format": m.fmt, "joints": len(m.names), "fps": m.fps,
                         "frames": m.n_frames, **m.info}}
@@ -384,19 +383,16 @@ def same_skeleton(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: R
     return float(np.abs(rel - rig_rel).max()) < SAME_SKELETON_M
 
 
-def ground_shift(rig: Rig, qpos: np.ndarray) -> float:
-    """The height change (m) that puts the clip's lowest foot point on the ground: at z = 0 in
-    the 5th-percentile frame (robust to a mocap glitch where a foot dips for a frame or two)."""
-    from pipeline.clips.authored import lowest_foot_point
+def _ground(rig: Rig, qpos: np.ndarray, fps: float) -> tuple[float, list[list[float]]]:
+    """Put ``qpos`` (F, 7 + J) on the ground in place (``grounding``): the constant shift (m)
+    and the lifted frames' bumps ``[frame, depth_m]``."""
+    from pipeline.clips import grounding
 
-    model = rig.base_model()
-    data = mujoco.MjData(model)
-    low = np.empty(len(qpos))
-    for i, q in enumerate(qpos):
-        data.qpos[:] = q
-        mujoco.mj_kinematics(model, data)
-        low[i] = lowest_foot_point(rig, model, data)
-    return float(-np.percentile(low, 5.0))
+    low = grounding.lowest_points(rig, qpos)
+    shift = grounding.ground_shift(low)
+    bumps = grounding.sinking_bumps(low + shift)
+    qpos[:, 2] += shift + grounding.lift_at(bumps, np.arange(len(qpos)), fps)
+    return shift, bumps
 
 
 def _report(mapping: BoneMapping, clamped: dict, scale: float, unit: float, unit_note: str,

@@ -134,7 +134,7 @@ def _print(info: dict, tree: bool) -> None:
     print(f"unmapped    {', '.join(r['unmapped']) or '-'}")
     print(f"unused      {', '.join(r['unused']) or '-'}")
     print(f"units       {r['unit_m']:.4g} m/unit ({r['unit']}); leg scale {r['scale']:.4g}; "
-          f"ground shift {r['ground_shift_m']:+.3f} m"
+          f"ground shift {r['ground_shift_m']:+.3f} m" + _lift_text(r.get("ground_lift") or {})
           + ("; first frame dropped (a lead-in pose)" if r.get("dropped_first_frame") else ""))
     if info.get("preview"):
         print(f"preview     {info['preview'][0]} (on the rig), {info['preview'][1]} (on the "
@@ -157,3 +157,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print(info, tree=not args.no_tree)
     return 1 if "mapping_error" in info else 0
+
+
+def _lift_text(lift: dict) -> str:
+    """The sinking frames the import lifted, for the ``units`` line."""
+    frames = lift.get("frames") or []
+    if not frames:
+        return ""
+    deepest = max(d for _, d in frames)
+    return f"; {len(frames)} sinking frame(s) lifted, up to {deepest * 1000:.1f} mm"

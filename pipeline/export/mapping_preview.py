@@ -31,6 +31,7 @@ def write_mapping_preview(path: str, animation: str | None, clip, out: str | Pat
     """Write the previews of ``clip`` (the file's animation imported on the rig); their paths."""
     from pipeline.export.glb import glb_bytes
     from pipeline.export.source_files import source_bvh_text, source_glb_bytes
+    from pipeline.clips.grounding import ground_offset
     from pipeline.export.source_skeleton import reconstruct, source_frame
     from pipeline.store import atomic_write_bytes
 
@@ -40,8 +41,7 @@ def write_mapping_preview(path: str, animation: str | None, clip, out: str | Pat
               if clip.notes["retarget"].get("dropped_first_frame") else 0.0)
     times = np.arange(clip.n_frames) / clip.fps + offset
     fill = frame.skel.local_pose(animation, times)
-    shift = np.full(clip.n_frames, float(clip.notes["retarget"]["ground_shift_m"]))
-    pose, _ = reconstruct(frame, clip.qpos, fill, shift)
+    pose, _ = reconstruct(frame, clip.qpos, fill, ground_offset(clip, times - offset))
     name = f"{clip.name} (rig motion)"
     data = (source_glb_bytes(frame.skel, [(name, pose)], clip.fps) if frame.skel.fmt == "gltf"
             else source_bvh_text(frame.skel, pose, clip.fps).encode())

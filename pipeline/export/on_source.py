@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.clips import load_clip
+from pipeline.clips.grounding import ground_offset
 from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS, character_file, split_ref
 from pipeline.export.file_skeleton import LocalPose
 from pipeline.export.source_skeleton import (
@@ -56,7 +57,7 @@ def state_pose(frame: SourceFrame, state, rig: str, times: np.ndarray) -> StateP
     t = np.clip(times, 0.0, clip.duration)
     qpos = np.array([clip.sample(float(x)) for x in t])
     local = frame.skel.local_pose(split_ref(state.clip)[1], t + _file_offset(clip))
-    return StatePose(local, qpos, float(clip.notes["retarget"]["ground_shift_m"]))
+    return StatePose(local, qpos, ground_offset(clip, t))
 
 
 def _frame_of(state, rig: str) -> SourceFrame:

@@ -63,11 +63,11 @@ class SourceFrame:
 @dataclass(frozen=True, eq=False)
 class StatePose:
     """A state clip at per-frame times: the file's local pose and the rig clip's qpos there,
-    and the import's ground shift (rig metres)."""
+    and the import's height change there (rig metres, (T,): ``grounding.ground_offset``)."""
 
     local: LocalPose
     qpos: np.ndarray
-    shift: float
+    shift: np.ndarray
 
 
 def _descends(parents, j: int, ancestor: int) -> bool:
@@ -225,8 +225,7 @@ def reconstruct(frame: SourceFrame, qpos: np.ndarray, fill: LocalPose, shift: np
 def residuals(frame: SourceFrame, state: StatePose) -> tuple[dict, dict]:
     """Per mapped joint, the rotation the rig cannot carry (base^-1 x the file's local), and
     per placed joint (hips, detached) the translation left over, at the state's frames."""
-    shift = np.full(len(state.qpos), state.shift)
-    pose, build = reconstruct(frame, state.qpos, state.local, shift, offsets="fill")
+    pose, build = reconstruct(frame, state.qpos, state.local, state.shift, offsets="fill")
     rot = {j: base.inv() * Rotation.from_quat(state.local.rot[:, j])
            for j, base in build.base.items()}
     placed = [frame.idx["Hips"], *frame.detached]

@@ -126,9 +126,10 @@ GROUND_TOLERANCE = 0.0005  # m: a start pose this far below the ground is left a
 
 def _above_ground(start: State, rig_name: str) -> State:
     """The start state raised out of the ground when its pose has a body below z = 0 by more
-    than ``GROUND_TOLERANCE`` (RobotExpressive's Walking at 0.5 s: a foot 7.5 mm deep, which
-    MuJoCo would push out in the first steps, a jolt, and which every exported frame 0 would
-    show); only the root height changes. Poses on or above the ground are returned as they are."""
+    than ``GROUND_TOLERANCE`` (a hand-made or authored pose with a foot some millimetres deep,
+    which MuJoCo would push out in the first steps, a jolt, and which every exported frame 0
+    would show; imported clips are already lifted out, ``clips/grounding.py``); only the root
+    height changes. Poses on or above the ground are returned as they are."""
     from pipeline.clipend.leg_ik import solver_for
 
     depth = -solver_for(rig_name).lowest_point(start.qpos)

@@ -162,8 +162,9 @@ def test_evaluate_command_prints_the_same_text_twice(capsys):
 
 
 def test_a_start_pose_below_the_ground_is_raised_onto_it():
-    """RobotExpressive's Walking at 0.5 s has a foot 7.5 mm below the ground: the simulation
-    starts with it on the ground (only the root height changes); stand is left as it is."""
+    """RobotExpressive's Walking at 0.5 s sunk 7.5 mm (as the file has it before the import's
+    ground lift): the simulation starts on the ground (only the root height changes); stand is
+    left as it is."""
     from pipeline.clipend.leg_ik import solver_for
     from pipeline.clips import Kinematics, load_clip, state_at
     from pipeline.motion.problem import GROUND_TOLERANCE, _above_ground
@@ -176,6 +177,8 @@ def test_a_start_pose_below_the_ground_is_raised_onto_it():
     clip = load_clip(str(project_root() / "examples/clips/RobotExpressive.glb#Walking"),
                      rig="humanoid30")
     s = state_at(clip, 0.5, kin)
+    assert abs(solver.lowest_point(s.qpos)) < 1e-4  # the import lifted it onto the ground
+    s = s.transformed(0.0, np.array([0.0, 0.0, -0.0075]), s.qpos[:3])
     assert solver.lowest_point(s.qpos) < -0.005
     up = _above_ground(s, "humanoid30")
     assert abs(solver.lowest_point(up.qpos)) < 1e-9
