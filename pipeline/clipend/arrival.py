@@ -26,7 +26,7 @@ import numpy as np
 
 from pipeline.clipend.curves import hermite5
 from pipeline.clips import state_clip
-from pipeline.clips.state import heading_of
+from pipeline.clips.state import place, placement_onto
 
 ARRIVAL_TIME = 0.3  # s: the blend into the target's run-in (measured: 0.15, 0.3, 0.5)
 STILL_M = 0.01  # m: a run-in whose bones move less than this is a still target's
@@ -39,20 +39,9 @@ def run_in(problem, times: np.ndarray, goal: np.ndarray) -> np.ndarray:
     spec = problem.spec
     clip = state_clip(spec.target, spec.rig)
     at = float(spec.target.at)
-    ref = clip.sample(at)
-    yaw = heading_of(goal) - heading_of(ref)
-    c, s = np.cos(yaw), np.sin(yaw)
-    turn = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    out = []
-    for t in np.clip(at - (float(times[-1]) - np.asarray(times, float)), 0.0, clip.duration):
-        q = clip.sample(float(t)).copy()
-        d = q[:3] - ref[:3]
-        q[:3] = goal[:3] + np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]])
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, turn, q[3:7])
-        q[3:7] = quat
-        out.append(q)
-    return np.array(out)
+    t = np.clip(at - (float(times[-1]) - np.asarray(times, float)), 0.0, clip.duration)
+    frames = np.array([clip.sample(float(x)) for x in t])
+    return place(frames, *placement_onto(clip.sample(at), goal, height=True))
 
 
 def arrive(model, frames: np.ndarray, times: np.ndarray, target: np.ndarray, *,

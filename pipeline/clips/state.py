@@ -51,6 +51,37 @@ def _rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions (w, x, y, z), broadcasting over leading axes."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def place(qpos: np.ndarray, yaw: float, shift: np.ndarray, pivot: np.ndarray) -> np.ndarray:
+    """A copy of generalized positions ``qpos`` (..., 7 + J) turned by ``yaw`` (rad) about Z
+    through ``pivot`` (3,), then moved by ``shift`` (3,) (m): a clip placed in the world."""
+    q = np.array(qpos, dtype=float)
+    q[..., :3] = (q[..., :3] - pivot) @ _rot_z(yaw).T + pivot + shift
+    q[..., 3:7] = quat_mul(np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), q[..., 3:7])
+    return q
+
+
+def placement_onto(ref: np.ndarray, goal: np.ndarray, *, height: bool = False
+                   ) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(yaw, shift, pivot)`` for ``place`` that takes the root of pose ``ref`` (7 + J,) onto
+    ``goal``'s (7 + J,): turned to its heading about ref's root, moved to its x, y (and z with
+    ``height``; else the height is kept)."""
+    ref, goal = np.asarray(ref, float), np.asarray(goal, float)
+    shift = goal[:3] - ref[:3]
+    if not height:
+        shift[2] = 0.0
+    return heading_of(goal) - heading_of(ref), shift, np.array([ref[0], ref[1], 0.0])
+
+
 def heading_of(qpos: np.ndarray) -> float:
     """Yaw (rad) of the root's forward axis (+X) projected on the ground plane."""
     mat = np.zeros(9)

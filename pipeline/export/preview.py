@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.clips import Clip, heading_of, state_clip
+from pipeline.clips import Clip, state_clip
+from pipeline.clips.state import place, placement_onto
 from pipeline.rig import load_rig
 
 CONTEXT_S = 1.0
@@ -38,19 +39,7 @@ def _clip_of(state, rig: str) -> Clip:
 def _place(frames: np.ndarray, raw: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """Target-clip frames (F, 7 + J) moved like ``raw`` (its frame at the enter time) was moved
     onto ``goal``: a turn about Z through raw's root, then the horizontal shift to goal's."""
-    yaw = heading_of(goal) - heading_of(raw)
-    c, s = np.cos(yaw), np.sin(yaw)
-    out = frames.copy()
-    d = frames[:, :2] - raw[:2]
-    out[:, 0] = goal[0] + c * d[:, 0] - s * d[:, 1]
-    out[:, 1] = goal[1] + s * d[:, 0] + c * d[:, 1]
-    qz = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    w, x, y, z = (frames[:, 3 + k] for k in range(4))
-    out[:, 3] = qz[0] * w - qz[3] * z
-    out[:, 4] = qz[0] * x - qz[3] * y
-    out[:, 5] = qz[0] * y + qz[3] * x
-    out[:, 6] = qz[0] * z + qz[3] * w
-    return out
+    return place(frames, *placement_onto(raw, goal))
 
 
 def preview_clip(problem, transition: Clip, *, context: float = CONTEXT_S

@@ -25,16 +25,7 @@ import numpy as np
 
 from pipeline.clips.clip import quat_slerp  # noqa: F401 - re-exported for the crossfade
 from pipeline.clips.state import heading_of as heading
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of quaternions (w, x, y, z), broadcasting over leading axes."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+from pipeline.clips.state import place, placement_onto, quat_mul  # noqa: F401 - quat_mul re-exported
 
 
 @dataclass(frozen=True)
@@ -49,19 +40,11 @@ class Placement:
     def between(cls, clip_qpos: np.ndarray, placed_qpos: np.ndarray) -> "Placement":
         """The ground-plane placement that takes a clip frame's root onto ``placed_qpos``'s root
         (same height, the heading turned): how the goal state was made from the target clip."""
-        c, g = np.asarray(clip_qpos, float), np.asarray(placed_qpos, float)
-        pivot = np.array([c[0], c[1], 0.0])
-        return cls(heading(g) - heading(c), np.array([g[0] - c[0], g[1] - c[1], 0.0]), pivot)
+        return cls(*placement_onto(clip_qpos, placed_qpos))
 
     def apply(self, qpos: np.ndarray) -> np.ndarray:
         """Placed copy of generalized positions (..., 7 + J)."""
-        q = np.array(qpos, dtype=float)
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        q[..., :3] = (q[..., :3] - self.pivot) @ rot.T + self.pivot + self.shift
-        qz = np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
-        q[..., 3:7] = quat_mul(qz, q[..., 3:7])
-        return q
+        return place(qpos, self.yaw, self.shift, self.pivot)
 
 
 def sample_clamped(clip, t: float) -> np.ndarray:
