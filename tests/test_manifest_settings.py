@@ -14,6 +14,12 @@ from pipeline.manifest import dumps_toml, fingerprint, load_manifest, to_dict
 from pipeline.paths import manifests_dir
 from test_manifest import BASE, error, load, write
 
+
+def _with_walk() -> str:
+    """BASE without its schedules and with a walk state (walk@0.8) beside stand and crouch."""
+    return BASE[:BASE.index("[[schedules]]")].replace(
+        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+
 def test_expansion_counts_and_chaining(tmp_path):
     chains = expand(load_manifest(write(tmp_path, BASE)), "1")
     s = summarize(chains)
@@ -149,8 +155,7 @@ def test_auto_settings_follow_the_motion(tmp_path):
 
     MOVING_DEFAULTS = DEFAULTS[OUT_OF_MOTION]
 
-    text = BASE[:BASE.index("[[schedules]]")].replace(
-        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    text = _with_walk()
     text = text.replace('sigma = { J = 50, R = "off" }', 'sigma = { R = "off" }') + """
 [[transitions]]
 from = "walk"
@@ -213,8 +218,7 @@ def test_thesis_manifests_rerun_cold(case):
 def test_sigma_s_auto_off_and_explicit(tmp_path):
     """sigma S: "auto" (the default) is 0.3 m/s out of motion into a still target; "off" or a
     number is taken as written, and a still transition's run ids do not change."""
-    text = BASE[:BASE.index("[[schedules]]")].replace(
-        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    text = _with_walk()
     walk = '\n[[transitions]]\nfrom = "walk"\nto = "crouch"\n'
     specs = lambda t: {c.runs[0].transition: c.runs[0].spec  # noqa: E731
                        for c in expand(load(tmp_path, t), "1")}
@@ -231,8 +235,7 @@ def test_sigma_s_auto_off_and_explicit(tmp_path):
 def test_sigma_p_auto_in_a_transition_overrides_the_defaults_value(tmp_path):
     """[defaults] may set sigma P for every transition; a transition's P = "auto" takes the
     moving default (0.05 m) back, one that sets nothing inherits the defaults' value."""
-    text = BASE[:BASE.index("[[schedules]]")].replace(
-        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
+    text = _with_walk()
     text = text.replace('sigma = { J = 50, R = "off" }', 'sigma = { P = 0.3 }') + """
 [[transitions]]
 from = "walk"
@@ -252,8 +255,7 @@ def test_sigma_r_auto_takes_the_policys_root_goal_back(tmp_path):
     case default (pipeline.defaults), a [defaults] value is inherited, a number wins."""
     from pipeline.defaults import DEFAULTS, OUT_OF_MOTION, STILL
 
-    text = BASE[:BASE.index("[[schedules]]")].replace(
-        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]') + """
+    text = _with_walk() + """
 [[transitions]]
 from = "walk"
 to = "crouch"
