@@ -10,9 +10,10 @@ direction as far as its one ankle hinge allows:
    ``MAX_REACH`` of the straight leg, so the knee keeps a small bend (about 5 degrees on
    humanoid30) and the IK never stretches or extrapolates a straight leg: an ankle target
    beyond reach is missed (the foot lifts), never reached by a leg longer than the rig's;
-2. hip: damped Gauss-Newton on the three hip hinges: the ankle's position, and with a target
-   direction also the foot's heading about the vertical (the swing of the knee about the
-   hip-ankle line is the hip's third degree of freedom, so a planted foot does not twist);
+2. hip: damped Gauss-Newton on the three hip hinges, each step taken only where it lowers the
+   residual (backtracking): the ankle's position, and with a target direction also the foot's
+   heading about the vertical (the swing of the knee about the hip-ankle line is the hip's
+   third degree of freedom, so a planted foot does not twist);
 3. ankle: the one hinge turned to bring the foot's forward axis onto the target direction.
 
 Every angle stays inside the rig's joint limits (steps are clipped to them), so a target the
@@ -32,6 +33,7 @@ HIP_ITERATIONS = 12
 TOLERANCE = 1e-6  # m, ankle position error at which the hip iteration stops
 DAMPING = 1e-3  # m, of the damped least-squares hip step
 YAW_WEIGHT = 0.1  # m per rad: the foot's heading error against the ankle's position error
+BACKTRACKS = 6  # halvings of a hip step that does not lower the residual
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,13 +128,7 @@ class LegSolver:
         reach = max(MAX_REACH, np.linalg.norm(d.xpos[leg.foot] - hip) / (leg.l1 + leg.l2))
         q[leg.knee_q] = knee_angle(np.linalg.norm(target - hip), leg.l1, leg.l2,
                                    *leg.knee_range, reach=reach)
-        for _ in range(HIP_ITERATIONS):
-            self.pose(q)
-            res, jac = self._hip_residual(leg, target, forward)
-            if np.abs(res).max() < TOLERANCE:
-                break
-            step = np.linalg.solve(jac.T @ jac + DAMPING ** 2 * np.eye(3), jac.T @ res)
-            q[leg.hip_q] = np.clip(q[leg.hip_q] + step, leg.hip_range[:, 0], leg.hip_range[:, 1])
+        self._solve_hip(q, leg, target, forward)
         if forward is not None:
             self.pose(q)
             a = d.xaxis[leg.ankle_jnt]
@@ -140,6 +136,34 @@ class LegSolver:
             turn = np.arctan2(a @ np.cross(f, forward), f @ forward - (a @ f) * (a @ forward))
             q[leg.ankle_q] = np.clip(q[leg.ankle_q] + turn, *leg.ankle_range)
         return q
+
+    def _solve_hip(self, q: np.ndarray, leg: Leg, target: np.ndarray,
+                   forward: np.ndarray | None) -> None:
+        """The hip angles of ``q`` (in place) by damped Gauss-Newton with a backtracking line
+        search: a step (clipped to the joint limits) is taken only where it lowers the
+        residual, halved up to ``BACKTRACKS`` times, so the hip never leaves the branch of the
+        pose it starts from (a full step from a far target, clipped at a limit, swung a held
+        foot 0.8 m forward and up for one frame on RobotExpressive Walking -> stand)."""
+        lo, hi = leg.hip_range[:, 0], leg.hip_range[:, 1]
+        self.pose(q)
+        res, jac = self._hip_residual(leg, target, forward)
+        for _ in range(HIP_ITERATIONS):
+            if np.abs(res).max() < TOLERANCE:
+                break
+            step = np.linalg.solve(jac.T @ jac + DAMPING ** 2 * np.eye(3), jac.T @ res)
+            start, cost = q[leg.hip_q].copy(), float(res @ res)
+            for _ in range(BACKTRACKS + 1):
+                q[leg.hip_q] = np.clip(start + step, lo, hi)
+                self.pose(q)
+                new, new_jac = self._hip_residual(leg, target, forward)
+                if float(new @ new) < cost:
+                    res, jac = new, new_jac
+                    break
+                step = 0.5 * step
+            else:  # no step lowers the residual: the pose it started from stays
+                q[leg.hip_q] = start
+                self.pose(q)
+                break
 
     def _hip_residual(self, leg: Leg, target: np.ndarray, forward: np.ndarray | None):
         """Residual (3 or 4,) and its Jacobian in the hip angles: the ankle's position error
