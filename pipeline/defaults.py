@@ -40,6 +40,15 @@ Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_S
   every best run scored below the hard cut (f 2.6e-5 .. 2.8e-4 against 0.005 .. 0.023: no
   transition); at 1000 all three found one (f 0.017, 0.11, 0.029).
 
+Every moving case (out of motion, out of an in-place cycle, into motion) also gets twice the
+rig's ``strength`` (``MOVING_STRENGTH``: the torque limits' bound, 200 N m on humanoid30
+instead of 100): holding RobotExpressive's Walking at 0.5 s (the body sinking at 0.66 m/s on
+bent knees) takes 152 N m at a knee, and a landing out of its Running at 100 N m collapses the
+hips from 0.96 to 0.49 m. On the studio graph at its full budget (56 transitions) it took the
+verdicts from 26 physics better / 4 crossfade better (all four falls) to 27 / 2 (30 / 0 with
+the run ids, so the seeds, of before; ``docs/moving.md``, "Strength"). The still and supported cases keep the rig's own (1: the
+thesis's; left out of the run's identity, so those runs keep their ids).
+
 Why these numbers (measured; ``docs/moving.md``, README's *Moving sources*): sigma_J = 100 is
 calibrated on stand -> crouch; one simulated footstep's contact impacts alone make mu_J about
 1e5-1e6 (m/s^3)^2, so at 100 every transition with a step scores below the hard cut. Without
@@ -94,7 +103,9 @@ OUT_OF_PLACE_CYCLE = "out of an in-place cycle"  # the source moves, its root do
 OUT_OF_SUPPORT = "out of a supported pose"  # a still source resting on its own props (a seat)
 CASES = (STILL, OUT_OF_MOTION, OUT_OF_PLACE_CYCLE, INTO_MOTION, OUT_OF_SUPPORT)
 AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the still ones)
-AUTO_SETTINGS = ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
+LAYERS = ("balance", "guess", "tail", "strength")  # the settings besides the sigmas
+AUTO_SETTINGS = LAYERS + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
+MOVING_STRENGTH = 2.0  # x the rig's torque_max wherever a transition moves (module docstring)
 SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
 
 
@@ -103,23 +114,24 @@ class CaseDefaults:
     """One case's defaults: all six sigmas (P, R m; V m/s; J m/s^3; D; S m/s, inf = off), the
     balance layer's gains (None = off), the crossfade guess (None = the thesis's guess) and the
     tracked tail (``pipeline.motion.tail``; None = off: the simulation ends at the last control
-    point)."""
+    point) and the servos' ``strength`` (x the rig's torque_max)."""
 
     sigmas: Sigmas
     balance: BalanceGains | None
     guess: CrossfadeGuess | None
     tail: TrackedTail | None = None
+    strength: float = 1.0
 
 
 _STILL_SIGMAS = Sigmas(P=0.2, R=0.2, V=0.4, J=100.0, D=1.0, S=math.inf)
 DEFAULTS: dict[str, CaseDefaults] = {
     STILL: CaseDefaults(_STILL_SIGMAS, None, None),
     OUT_OF_MOTION: CaseDefaults(Sigmas(P=0.05, R=math.inf, V=0.4, J=1000.0, D=1.0, S=0.3),
-                                BalanceGains(), CrossfadeGuess(), TrackedTail()),
+                                BalanceGains(), CrossfadeGuess(), TrackedTail(), MOVING_STRENGTH),
     OUT_OF_PLACE_CYCLE: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
-                                     BalanceGains(), CrossfadeGuess()),
+                                     BalanceGains(), CrossfadeGuess(), None, MOVING_STRENGTH),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
-                              BalanceGains(), CrossfadeGuess()),
+                              BalanceGains(), CrossfadeGuess(), None, MOVING_STRENGTH),
     OUT_OF_SUPPORT: CaseDefaults(replace(_STILL_SIGMAS, J=1000.0), None, None),
 }
 BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these in every case
@@ -204,39 +216,43 @@ class Resolved:
     guess: CrossfadeGuess | None
     auto: frozenset[str] = field(default_factory=frozenset)
     tail: TrackedTail | None = None
+    strength: float = 1.0
 
 
 def resolve(motion: Motion, *, sigmas: Mapping[str, float | str] | None = None,
             balance: BalanceGains | None | str = AUTO,
             guess: CrossfadeGuess | None | str = AUTO,
-            tail: TrackedTail | None | str = AUTO) -> Resolved:
+            tail: TrackedTail | None | str = AUTO,
+            strength: float | str = AUTO) -> Resolved:
     """The one resolver: ``motion``'s case defaults for every setting given as ``AUTO``.
 
     sigmas: sigma name -> value or ``AUTO``; a name not given is ``AUTO`` (any sigma may be:
     those outside ``AUTO_SIGMAS`` are the same in every case). balance, guess, tail: a value
-    (None = off / the thesis's guess / no tail) or ``AUTO``.
+    (None = off / the thesis's guess / no tail) or ``AUTO``; strength: a number or ``AUTO``.
     """
     d, given = DEFAULTS[motion.case], dict(sigmas or {})
     auto = {f"sigma.{n}" for n in Sigmas.NAMES if given.get(n, AUTO) == AUTO}
     values = {n: getattr(d.sigmas, n) if f"sigma.{n}" in auto else given[n]
               for n in Sigmas.NAMES}
     auto &= set(AUTO_SETTINGS)
-    auto |= {k for k, v in (("balance", balance), ("guess", guess), ("tail", tail)) if v == AUTO}
-    return Resolved(motion, Sigmas(**values), d.balance if balance == AUTO else balance,
-                    d.guess if guess == AUTO else guess, frozenset(auto),
-                    d.tail if tail == AUTO else tail)
+    given_layers = {"balance": balance, "guess": guess, "tail": tail, "strength": strength}
+    auto |= {k for k, v in given_layers.items() if v == AUTO}
+    chosen = {k: getattr(d, k) if v == AUTO else v for k, v in given_layers.items()}
+    return Resolved(motion, Sigmas(**values), auto=frozenset(auto), **chosen)
 
 
 def resolve_spec(spec: TransitionSpec, *, sigmas: Mapping[str, float | str] | None = None,
                  balance: BalanceGains | None | str = AUTO,
                  guess: CrossfadeGuess | None | str = AUTO,
-                 tail: TrackedTail | None | str = AUTO) -> tuple[TransitionSpec, Resolved]:
+                 tail: TrackedTail | None | str = AUTO,
+                 strength: float | str = AUTO) -> tuple[TransitionSpec, Resolved]:
     """``spec`` with its sigmas, balance layer and guess resolved (``classify`` then
     ``resolve``; the arguments as ``resolve``'s, a sigma not given is "auto"): what
     ``evaluate`` and a bench that builds its own spec run. Returns the spec and the why."""
     r = resolve(classify(spec.rig, spec.source, spec.target),
-                sigmas=sigmas, balance=balance, guess=guess, tail=tail)
-    return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess, tail=r.tail), r
+                sigmas=sigmas, balance=balance, guess=guess, tail=tail, strength=strength)
+    return replace(spec, sigmas=r.sigmas, balance=r.balance, guess=r.guess, tail=r.tail,
+                   strength=r.strength), r
 
 
 def auto_text(setting: str) -> str:
@@ -265,13 +281,15 @@ def format_value(setting: str, value) -> str:
     if setting == "tail":
         return "off" if value is None else f"{value.duration:g} s" + (
             "" if value == TrackedTail() else " (custom)")
+    if setting == "strength":
+        return f"{value:g}x"
     return "off" if math.isinf(value) else f"{value:g}"
 
 
 def defaults_table() -> str:
     """The per-case defaults as a Markdown table (docs/manifest.md carries it verbatim)."""
     rows = ["| setting | " + " | ".join(CASES) + " |", "|---|" + "---|" * len(CASES)]
-    for s in ("balance", "guess", "tail") + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
+    for s in LAYERS + tuple(f"sigma.{n}" for n in Sigmas.NAMES):
         unit = SIGMA_UNITS.get(s.split(".")[-1], "") if s.startswith("sigma.") else ""
         label = f"`{s}`" + (f" ({unit})" if unit else "") + ("" if s in AUTO_SETTINGS else
                                                              ", not auto")

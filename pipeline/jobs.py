@@ -157,6 +157,8 @@ def spec_dict(spec: TransitionSpec) -> dict:
     for name in ("balance", "guess", "tail"):  # nor is an optional layer that is off
         if d.get(name) is None:
             d.pop(name, None)
+    if d.get("strength") == 1.0:  # nor the rig's own strength
+        del d["strength"]
     for name in BalanceGains.OPTIONAL:  # nor a balance option that is off (0)
         if d.get("balance") and d["balance"].get(name) == 0:
             del d["balance"][name]
@@ -187,7 +189,8 @@ def spec_from_json(text: str) -> TransitionSpec:
         min_duration=d.get("min_duration", 0.0),
         balance=BalanceGains(**d["balance"]) if d.get("balance") else None,
         guess=CrossfadeGuess(**d["guess"]) if d.get("guess") else None,
-        tail=TrackedTail(**d["tail"]) if d.get("tail") else None)
+        tail=TrackedTail(**d["tail"]) if d.get("tail") else None,
+        strength=d.get("strength", 1.0))
 
 
 def _clip_state(d: dict) -> ClipState:

@@ -79,11 +79,15 @@ def test_explain_says_what_each_transition_got_and_why(tmp_path, capsys):
     tails = [policy.format_value("tail", policy.DEFAULTS[c].tail)
              for c in (policy.STILL, policy.OUT_OF_MOTION, policy.INTO_MOTION)]
     assert [b[4] for b in (still, out, into)] == [f"tail         {t} (auto)" for t in tails]
-    assert out[5] == "min_duration 0.5 s (set)"
-    assert still[5] == f"min_duration {policy.MIN_DURATION:g} s (default)"
-    assert still[6] == (f"sampler      jerk: {policy.SCHEDULE_SAMPLER} (default)")
-    assert out[6] == f"sampler      single: {policy.SAMPLER} (default)"
-    assert out[7] == f"end          {policy.END} (default)"
+    strengths = [policy.format_value("strength", policy.DEFAULTS[c].strength)
+                 for c in (policy.STILL, policy.OUT_OF_MOTION, policy.INTO_MOTION)]
+    assert strengths == ["1x", "2x", "2x"]
+    assert [b[5] for b in (still, out, into)] == [f"strength     {t} (auto)" for t in strengths]
+    assert out[6] == "min_duration 0.5 s (set)"
+    assert still[6] == f"min_duration {policy.MIN_DURATION:g} s (default)"
+    assert still[7] == (f"sampler      jerk: {policy.SCHEDULE_SAMPLER} (default)")
+    assert out[7] == f"sampler      single: {policy.SAMPLER} (default)"
+    assert out[8] == f"end          {policy.END} (default)"
 
 
 def test_without_explain_validate_prints_no_defaults(tmp_path, capsys):

@@ -48,6 +48,8 @@ def _transition_lines(manifest: Manifest, tr: TransitionDef, samplers: str) -> l
         f"({origin('guess', s.guess, case.guess)})",
         f"    tail         {policy.format_value('tail', s.tail)} "
         f"({origin('tail', s.tail, case.tail)})",
+        f"    strength     {policy.format_value('strength', s.strength)} "
+        f"({origin('strength', s.strength, case.strength)})",
         f"    min_duration {s.min_duration:g} s "
         f"({origin('min_duration', s.min_duration, policy.MIN_DURATION)})",
         f"    sampler      {samplers}",

@@ -44,7 +44,8 @@ class RunSettings:
     transition by the defaults policy (``pipeline.defaults``), as are the sigmas named in
     ``auto_sigmas`` (``AUTO_SIGMAS`` the manifest did not set, or set to "auto"; ``sigmas``
     then holds placeholders). Unset values are the policy's. tail: the tracked tail
-    (``pipeline.motion.tail``; None = off), ``AUTO`` too.
+    (``pipeline.motion.tail``; None = off), ``AUTO`` too; strength: the servos' torque bound
+    (x the rig's torque_max, ``TransitionSpec.strength``) or ``AUTO``.
     """
 
     samples: int = policy.SAMPLES
@@ -59,6 +60,7 @@ class RunSettings:
     balance: BalanceGains | None | str = AUTO
     guess: CrossfadeGuess | None | str = AUTO
     tail: TrackedTail | None | str = AUTO
+    strength: float | str = AUTO
     auto_sigmas: frozenset[str] = AUTO_SIGMAS
     moving: bool = False  # the transition moves (set when "auto" is resolved)
 

@@ -29,7 +29,8 @@ def resolve(tr: TransitionDef, states: dict[str, StateDef], rig: str,
                             source=source) from None
     sigmas = {n: policy.AUTO if n in s.auto_sigmas else getattr(s.sigmas, n)
               for n in s.sigmas.NAMES}
-    r = policy.resolve(motion, sigmas=sigmas, balance=s.balance, guess=s.guess, tail=s.tail)
+    r = policy.resolve(motion, sigmas=sigmas, balance=s.balance, guess=s.guess, tail=s.tail,
+                       strength=s.strength)
     settings = replace(s, balance=r.balance, guess=r.guess, tail=r.tail, sigmas=r.sigmas,
-                       auto_sigmas=frozenset(), moving=motion.moves)
+                       strength=r.strength, auto_sigmas=frozenset(), moving=motion.moves)
     return replace(tr, settings=settings, resolution=r)

@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from pipeline.errors import ManifestError, suggest
+from pipeline.errors import ConfigError, ManifestError, suggest
 from pipeline.manifest.external import (
     check_sampler_options, resolve_clip_ref, sampler_option_names,
 )
@@ -34,13 +34,13 @@ from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import GUESSES, CrossfadeGuess
 from pipeline.motion.tail import TrackedTail
 from pipeline.motion.params import MAX_DURATION
-from pipeline.motion.spec import Sigmas
+from pipeline.motion.spec import Sigmas, check_strength
 
 TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "states",
             "transitions", "environment", "schedules", "sampler", "pipeline", "export")
 SETTINGS_KEYS = ("samples", "random_samples", "batch_size", "control_points", "sigma",
                  "velocity_window", "head_penalty", "chest_penalty", "min_duration", "balance",
-                 "guess", "tail")
+                 "guess", "tail", "strength")
 DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats", "warm_start")
 GOAL_KEYS = ("root_offset", "footsteps", "heading")
 PAIR_KEYS = ("from", "to", "name", "allow_same", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
@@ -159,6 +159,7 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
         balance=_parse_balance(t, base.balance),
         guess=_parse_guess(t, base.guess),
         tail=_parse_tail(t, base.tail),
+        strength=_parse_strength(t, base.strength),
         auto_sigmas=frozenset(n for n, on in auto.items() if on),
     )
     _check_min_duration(t, s)
@@ -229,6 +230,19 @@ def _parse_tail(t: Table, base):
     defaults = TrackedTail()
     return _wrap(tt, lambda: TrackedTail(**{n: tt.number(n, getattr(defaults, n))
                                             for n in TrackedTail.NAMES}))
+
+
+def _parse_strength(t: Table, base):
+    """``strength = "auto" | a number`` (x the rig's torque_max, ``TransitionSpec``)."""
+    if not t.has("strength"):
+        return base
+    value = t.raw("strength")
+    if value == AUTO:
+        return AUTO
+    try:
+        return check_strength(value)
+    except ConfigError as exc:
+        raise t.error(f"{exc.message} or \"auto\"", "strength") from None
 
 
 def _check_min_duration(t: Table, s: RunSettings) -> None:

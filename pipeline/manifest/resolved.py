@@ -43,6 +43,8 @@ def settings_dict(s: RunSettings) -> dict[str, Any]:
             d[key] = off
     if s.tail is not None:  # off: left out, so runs without it keep the ids they had before it
         d["tail"] = s.tail if s.tail == AUTO else _plain(s.tail)
+    if s.strength != 1.0:  # the rig's own: left out, so those runs keep their ids too
+        d["strength"] = s.strength
     return d
 
 

@@ -33,6 +33,7 @@ def _bare_spec(manifest: Manifest, tr: TransitionDef) -> TransitionSpec:
         balance=s.balance,
         guess=s.guess,
         tail=s.tail,
+        strength=s.strength,
     )
 
 

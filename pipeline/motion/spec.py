@@ -21,6 +21,17 @@ FOOTSTEP_M = 0.4  # one footstep (docs/design.md#states)
 # a test keeps them equal; a shorter one is a hard cut in disguise); the thesis's manifests set
 # 0, its own eq. 8.7 over every frame
 DEFAULT_MIN_DURATION = 0.3
+MIN_STRENGTH, MAX_STRENGTH = 0.25, 10.0  # x the rig's torque_max
+
+
+def check_strength(value) -> float:
+    """``value`` as a float if it is a strength (a number in [MIN_STRENGTH, MAX_STRENGTH]),
+    else ConfigError on the field ``strength``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            MIN_STRENGTH <= value <= MAX_STRENGTH):
+        raise ConfigError(f"expected a number from {MIN_STRENGTH:g} to {MAX_STRENGTH:g} (x the "
+                          f"rig's torque_max), got {value!r}", field="strength")
+    return float(value)
 
 
 def _check_finite(name: str, values) -> None:
@@ -141,6 +152,9 @@ class TransitionSpec:
     tail: the tracked tail (``pipeline.motion.tail``): the simulation goes on into the target
     clip after the last control point and the cut is searched there too; None = off (the
     thesis's: the simulation ends at the last control point).
+    strength: the servos' torque bound as a multiple of the rig's ``torque_max`` (1 = the
+    rig's own, humanoid30's 100 N m, the thesis's); the optimized torque limits range over
+    [0, strength x torque_max]. Between ``MIN_STRENGTH`` and ``MAX_STRENGTH``.
     """
 
     source: ClipState
@@ -158,8 +172,11 @@ class TransitionSpec:
     balance: BalanceGains | None = None
     guess: CrossfadeGuess | None = None
     tail: TrackedTail | None = None
+    strength: float = 1.0
 
     def __post_init__(self) -> None:
+        check_strength(self.strength)
+        object.__setattr__(self, "strength", float(self.strength))
         if isinstance(self.control_points, bool) or int(self.control_points) != self.control_points \
                 or self.control_points < 1:
             raise ConfigError(f"K must be an integer >= 1, got {self.control_points!r}",

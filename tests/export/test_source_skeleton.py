@@ -298,9 +298,11 @@ def test_clip_info_preview_of_the_cmu_walk_is_bvh_on_its_hierarchy(tmp_path, cap
 def test_variants_are_written_on_the_robot(tmp_path, build_run_dir, validator):
     from pipeline.export.variants import export_variants
 
+    # the rig's own strength: the physics this test's 12 samples were chosen on
     states = ROBOT_STATES.split("[[transitions]]")[0] + """[[transitions]]
 from = "idle"
 to = "sit"
+strength = 1.0
 [[schedules]]
 name = "jerk"
 vary = "sigma.J"
