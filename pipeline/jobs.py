@@ -159,9 +159,10 @@ def spec_dict(spec: TransitionSpec) -> dict:
             d.pop(name, None)
     if d.get("strength") == 1.0:  # nor the rig's own strength
         del d["strength"]
-    for name in BalanceGains.OPTIONAL:  # nor a balance option that is off (0)
-        if d.get("balance") and d["balance"].get(name) == 0:
-            del d["balance"][name]
+    for key, cls in (("balance", BalanceGains), ("tail", TrackedTail)):
+        for name in cls.OPTIONAL:  # nor an option of a layer that is off (0)
+            if d.get(key) and d[key].get(name) == 0:
+                del d[key][name]
     return d
 
 

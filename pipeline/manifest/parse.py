@@ -156,9 +156,9 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
         head_penalty=t.number("head_penalty", base.head_penalty),
         chest_penalty=t.number("chest_penalty", base.chest_penalty),
         min_duration=t.number("min_duration", base.min_duration),
-        balance=_parse_balance(t, base.balance),
+        balance=_parse_layer(t, "balance", base.balance, BalanceGains, "gains"),
         guess=_parse_guess(t, base.guess),
-        tail=_parse_tail(t, base.tail),
+        tail=_parse_layer(t, "tail", base.tail, TrackedTail, "tail parameters"),
         strength=_parse_strength(t, base.strength),
         auto_sigmas=frozenset(n for n, on in auto.items() if on),
     )
@@ -170,79 +170,60 @@ def _parse_settings(t: Table, base: RunSettings) -> RunSettings:
     return s
 
 
-def _parse_balance(t: Table, base):
-    """``balance = "auto" | false | true | { step_d = ..., ... }`` (true: the default gains)."""
-    if not t.has("balance"):
+def _setting(t: Table, key: str, base, parse):
+    """``base`` when ``t`` does not set ``key``, ``AUTO`` for "auto", else ``parse(value)``."""
+    if not t.has(key):
         return base
-    value = t.raw("balance")
-    if value == AUTO:
-        return AUTO
-    if isinstance(value, bool):
-        return BalanceGains() if value else None
-    if not isinstance(value, dict):
-        raise t.error(f"expected \"auto\", true, false or a table of gains, got "
-                      f"{describe(value)}", "balance")
-    bt = t.table("balance")
-    bt.finish(BalanceGains.NAMES)
-    defaults = BalanceGains()
-    return _wrap(bt, lambda: BalanceGains(**{n: bt.number(n, getattr(defaults, n))
-                                             for n in BalanceGains.NAMES}))
+    value = t.raw(key)
+    return AUTO if value == AUTO else parse(value)
+
+
+def _parse_layer(t: Table, key: str, base, cls, what: str):
+    """``key = "auto" | false | true | { NAME = ..., ... }``: off (None), ``cls()`` or ``cls``
+    with the table's values over its defaults (``cls.NAMES``): the balance layer's gains and
+    the tracked tail's parameters (``pipeline.motion.tail``)."""
+    def parse(value):
+        if isinstance(value, bool):
+            return cls() if value else None
+        if not isinstance(value, dict):
+            raise t.error(f"expected \"auto\", true, false or a table of {what}, got "
+                          f"{describe(value)}", key)
+        sub = t.table(key)
+        sub.finish(cls.NAMES)
+        defaults = cls()
+        return _wrap(sub, lambda: cls(**{n: sub.number(n, getattr(defaults, n))
+                                         for n in cls.NAMES}))
+    return _setting(t, key, base, parse)
 
 
 def _parse_guess(t: Table, base):
     """``guess = "auto" | "thesis" | "crossfade" | { delay = ..., blend = ..., lead = ...,
     torque = ... }`` (a table: the crossfade guess with those parameters)."""
-    if not t.has("guess"):
-        return base
-    value = t.raw("guess")
-    names = (AUTO,) + GUESSES
-    if value == AUTO:
-        return AUTO
-    if isinstance(value, str) and value in GUESSES:
-        return None if value == "thesis" else CrossfadeGuess()
-    if not isinstance(value, dict):
-        raise t.error(f"expected one of {', '.join(names)} or a table of crossfade "
-                      f"parameters{suggest(value, names) if isinstance(value, str) else ''}, "
-                      f"got {describe(value)}", "guess")
-    gt = t.table("guess")
-    names = ("delay", "blend", "lead", "torque")
-    gt.finish(names)
-    defaults = CrossfadeGuess()
-    return _wrap(gt, lambda: CrossfadeGuess(**{n: gt.number(n, getattr(defaults, n))
-                                               for n in names}))
-
-
-def _parse_tail(t: Table, base):
-    """``tail = "auto" | false | true | { duration = ..., lead = ..., ramp = ... }`` (true:
-    the default tracked tail, ``pipeline.motion.tail``)."""
-    if not t.has("tail"):
-        return base
-    value = t.raw("tail")
-    if value == AUTO:
-        return AUTO
-    if isinstance(value, bool):
-        return TrackedTail() if value else None
-    if not isinstance(value, dict):
-        raise t.error(f"expected \"auto\", true, false or a table of tail parameters, got "
-                      f"{describe(value)}", "tail")
-    tt = t.table("tail")
-    tt.finish(TrackedTail.NAMES)
-    defaults = TrackedTail()
-    return _wrap(tt, lambda: TrackedTail(**{n: tt.number(n, getattr(defaults, n))
-                                            for n in TrackedTail.NAMES}))
+    def parse(value):
+        names = (AUTO,) + GUESSES
+        if isinstance(value, str) and value in GUESSES:
+            return None if value == "thesis" else CrossfadeGuess()
+        if not isinstance(value, dict):
+            raise t.error(f"expected one of {', '.join(names)} or a table of crossfade "
+                          f"parameters{suggest(value, names) if isinstance(value, str) else ''}"
+                          f", got {describe(value)}", "guess")
+        gt = t.table("guess")
+        params = ("delay", "blend", "lead", "torque")
+        gt.finish(params)
+        defaults = CrossfadeGuess()
+        return _wrap(gt, lambda: CrossfadeGuess(**{n: gt.number(n, getattr(defaults, n))
+                                                   for n in params}))
+    return _setting(t, "guess", base, parse)
 
 
 def _parse_strength(t: Table, base):
     """``strength = "auto" | a number`` (x the rig's torque_max, ``TransitionSpec``)."""
-    if not t.has("strength"):
-        return base
-    value = t.raw("strength")
-    if value == AUTO:
-        return AUTO
-    try:
-        return check_strength(value)
-    except ConfigError as exc:
-        raise t.error(f"{exc.message} or \"auto\"", "strength") from None
+    def parse(value):
+        try:
+            return check_strength(value)
+        except ConfigError as exc:
+            raise t.error(f"{exc.message} or \"auto\"", "strength") from None
+    return _setting(t, "strength", base, parse)
 
 
 def _check_min_duration(t: Table, s: RunSettings) -> None:

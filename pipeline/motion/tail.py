@@ -4,7 +4,10 @@ Without it a trajectory ends at its last control point and the cut i_max falls s
 the way there: on the studio graph the simulated body ends 5-30 cm from the target pose, and
 the end treatment pulls it onto the pose kinematically (the jerk and sliding it adds). With a
 tail of ``duration`` s the servo targets, after the last control point, follow the target
-clip's own frames from its enter time on (``lead`` s ahead: the servos lag), so the body joins
+clip's own frames from its enter time on (``lead`` s ahead: the servos lag; ``start`` s
+relative to the enter time instead, where given: at ``-duration`` the tail's frames are the
+clip's last ``duration`` s up to its enter time, so the body approaches the enter frame
+through the target's own motion, as into a walk or a run), so the body joins
 the target clip under its own physics (with the balance layer, when the transition has it),
 and the cut is searched over the tail too: the frame where the simulated body is nearest the
 target's pose and velocity, wherever it falls.
@@ -30,20 +33,24 @@ from pipeline.errors import ConfigError
 class TrackedTail:
     """duration: s of simulation after the last control point (> 0); lead: s the servo targets
     run ahead of the clip's time (>= 0); ramp: s over which the last control point's targets
-    blend into the clip's (>= 0)."""
+    blend into the clip's (>= 0); start: where in the target clip the tail's frames begin, s
+    relative to its enter time (any finite number; 0: at it, left out of a run's identity)."""
 
     duration: float = 0.4
     lead: float = 0.05
     ramp: float = 0.15
+    start: float = 0.0
 
-    NAMES = ("duration", "lead", "ramp")
+    NAMES = ("duration", "lead", "ramp", "start")
+    OPTIONAL = ("start",)  # left out of a spec's identity at 0, so older runs keep their ids
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
+            signed = f.name == "start"
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v < 0 or (f.name == "duration" and v == 0):
-                bound = "> 0" if f.name == "duration" else ">= 0"
+                    or (v < 0 and not signed) or (f.name == "duration" and v == 0):
+                bound = {"duration": "> 0", "start": "(finite)"}.get(f.name, ">= 0")
                 raise ConfigError(f"expected a number of seconds {bound}, got {v!r}",
                                   field=f"tail.{f.name}")
             object.__setattr__(self, f.name, float(v))
@@ -51,11 +58,11 @@ class TrackedTail:
 
 def clip_targets(clip, at: float, tail: TrackedTail, dt: float,
                  joint_range: np.ndarray) -> np.ndarray:
-    """(n, J) the target clip's hinge angles (rad) at ``at + lead + k dt`` (s; k = 0..n-1,
-    n = the tail's physics steps of ``dt`` s), clamped to the clip's end and the joint range
+    """(n, J) the target clip's hinge angles (rad) at ``at + start + lead + k dt`` (s; k =
+    0..n-1, n = the tail's physics steps of ``dt`` s), clamped to the clip and the joint range
     (J, 2)."""
     n = max(1, int(round(tail.duration / dt)))
-    t = np.minimum(at + tail.lead + np.arange(n) * dt, clip.duration)
+    t = np.clip(at + tail.start + tail.lead + np.arange(n) * dt, 0.0, clip.duration)
     angles = np.array([clip.sample(float(ti))[7:] for ti in t])
     return np.clip(angles, joint_range[:, 0], joint_range[:, 1])
 

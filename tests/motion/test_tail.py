@@ -18,6 +18,9 @@ def test_bad_tail_parameters_name_their_field():
         TrackedTail(lead=-0.1)
     with pytest.raises(ConfigError, match="tail.ramp"):
         TrackedTail(ramp=float("nan"))
+    with pytest.raises(ConfigError, match="tail.start"):
+        TrackedTail(start=float("inf"))
+    assert TrackedTail(start=-0.4).start == -0.4  # before the enter time: allowed
 
 
 def test_the_ramp_decays_the_offset_smoothly_to_zero():
@@ -68,6 +71,23 @@ def test_a_tail_is_part_of_the_spec_identity_only_when_on(specs):
     assert "tail" not in spec_to_json(base)
     assert spec_from_json(spec_to_json(tailed)) == tailed
     assert spec_from_json(spec_to_json(base)) == base
+    assert "start" not in spec_to_json(tailed), "a tail from the enter time keeps its old id"
+    early = replace(tailed, tail=replace(tailed.tail, start=-0.4))
+    assert '"start":-0.4' in spec_to_json(early).replace(" ", "")
+    assert spec_from_json(spec_to_json(early)) == early
+
+
+def test_a_tail_started_before_the_enter_time_follows_the_frames_up_to_it():
+    from pipeline.clips import load_clip
+
+    clip = load_clip("walk", rig="humanoid30")
+    dt, tail = 1 / 240, TrackedTail(duration=0.4, lead=0.0, ramp=0.0, start=-0.4)
+    rng = np.array([[-10.0, 10.0]] * (clip.qpos.shape[1] - 7))
+    angles = clip_targets(clip, 0.8, tail, dt, rng)
+    np.testing.assert_allclose(angles[0], clip.sample(0.4)[7:])
+    np.testing.assert_allclose(angles[-1], clip.sample(0.8 - dt)[7:])
+    early = clip_targets(clip, 0.1, tail, dt, rng)  # before the clip's start: its first frame
+    np.testing.assert_allclose(early[0], clip.sample(0.0)[7:])
 
 
 MANIFEST = """
@@ -91,6 +111,7 @@ to = "crouch"
 @pytest.mark.parametrize("line, expected", [
     ("tail = false", None), ("tail = true", TrackedTail()),
     ("tail = { duration = 0.6, ramp = 0.1 }", TrackedTail(duration=0.6, ramp=0.1)),
+    ("tail = { start = -0.4 }", TrackedTail(start=-0.4)),
 ])
 def test_the_manifest_sets_the_tail_and_its_resolved_copy_keeps_it(tmp_path, line, expected):
     from pipeline.jobs import expand
