@@ -31,7 +31,11 @@ Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_S
   (12 runs): with no root goal and the tail, 6 of 12 best clips fell; with the root goal and
   no tail, 2 (``docs/moving.md``);
 - ``into motion``: the target moves (crouch -> walk): the layer, the crossfade guess and
-  sigma_J for footsteps, but the still pose goal and no foot-slip goal;
+  sigma_J for footsteps, but the still pose goal and no foot-slip goal, and a tracked tail
+  whose servo targets follow the target clip's 0.4 s *up to* its enter time
+  (``INTO_MOTION_TAIL``), so the body arrives through the target's own motion. Measured on the
+  studio graph's 28 transitions into a walk or run at 4000 samples, two seeds each: physics
+  better 7 and 8 without the tail, 12 and 14 with it (``docs/moving.md``, "Strength");
 - ``out of a supported pose``: a still source that rests on props of its own
   (``[[states.NAME.boxes]]``, ``pipeline.motion.props``: a seated clip on its chair) into a
   still target: the still case's, but sigma_J 1000: rising off a seat is a push-off whose
@@ -106,6 +110,8 @@ AUTO_SIGMAS = ("P", "R", "J", "S")  # the sigmas "auto" chooses (the others: the
 LAYERS = ("balance", "guess", "tail", "strength")  # the settings besides the sigmas
 AUTO_SETTINGS = LAYERS + tuple(f"sigma.{n}" for n in AUTO_SIGMAS)
 MOVING_STRENGTH = 2.0  # x the rig's torque_max wherever a transition moves (module docstring)
+# into motion the tail follows the target's frames up to its enter time (module docstring)
+INTO_MOTION_TAIL = TrackedTail(start=-TrackedTail().duration)
 SIGMA_UNITS = {"P": "m", "R": "m", "V": "m/s", "J": "m/s^3", "D": "", "S": "m/s"}
 
 
@@ -131,7 +137,7 @@ DEFAULTS: dict[str, CaseDefaults] = {
     OUT_OF_PLACE_CYCLE: CaseDefaults(Sigmas(P=0.05, R=0.2, V=0.4, J=1000.0, D=1.0, S=0.3),
                                      BalanceGains(), CrossfadeGuess(), None, MOVING_STRENGTH),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
-                              BalanceGains(), CrossfadeGuess(), None, MOVING_STRENGTH),
+                              BalanceGains(), CrossfadeGuess(), INTO_MOTION_TAIL, MOVING_STRENGTH),
     OUT_OF_SUPPORT: CaseDefaults(replace(_STILL_SIGMAS, J=1000.0), None, None),
 }
 BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these in every case
@@ -279,8 +285,10 @@ def format_value(setting: str, value) -> str:
         return "thesis" if value is None else "crossfade" + (
             "" if value == CrossfadeGuess() else " (custom)")
     if setting == "tail":
-        return "off" if value is None else f"{value.duration:g} s" + (
-            "" if value == TrackedTail() else " (custom)")
+        if value is None:
+            return "off"
+        known = {TrackedTail(): "", INTO_MOTION_TAIL: " up to the enter time"}
+        return f"{value.duration:g} s" + known.get(value, " (custom)")
     if setting == "strength":
         return f"{value:g}x"
     return "off" if math.isinf(value) else f"{value:g}"
