@@ -113,9 +113,11 @@ STATEMENTS = {
     "README.md": [
         (rf"sigmas: P={NUM} m, R={NUM} m, V={NUM} m/s, J={NUM} m/s\^3, D={NUM}\b",
          tuple(getattr(STILL.sigmas, n) for n in "PRVJD")),
-        (r"balance layer (on|off), initial guess (thesis|crossfade), tracked tail ([\w. ]+?)\s",
+        (r"balance layer (on|off), initial guess (thesis|crossfade), tracked tail ([\w. ]+?), "
+         r"strength ([\d.]+x)\s",
          (policy.format_value("balance", STILL.balance),
-          policy.format_value("guess", STILL.guess), policy.format_value("tail", STILL.tail))),
+          policy.format_value("guess", STILL.guess), policy.format_value("tail", STILL.tail),
+          policy.format_value("strength", STILL.strength))),
         (r"`min_duration` \(([\d.]+) s by default", (policy.MIN_DURATION,)),
         (r"So \*\*`([\w-]+)` is the default sampler\*\*", (policy.SAMPLER,)),
         (r"The default end, \*\*`(\w+)`\*\*", (policy.END,)),

@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tail", choices=(policy.AUTO, "on", "off"), default=policy.AUTO,
                         help=f"the tracked tail into the target clip (default "
                              f"{policy.auto_text('tail')})")
+    parser.add_argument("--strength", type=float, default=None, metavar="X",
+                        help=f"the torque limits' bound, x the rig's torque_max (default "
+                             f"{policy.auto_text('strength')})")
 
 
 def _sigma_default(name: str) -> str:
@@ -75,6 +78,13 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.control_points <= MAX_CONTROL_POINTS:
         raise ConfigError(f"expected 1 .. {MAX_CONTROL_POINTS}, got {args.control_points}",
                           field="--control-points")
+    if args.strength is not None:
+        from pipeline.motion.spec import check_strength
+
+        try:
+            check_strength(args.strength)
+        except ConfigError as exc:
+            raise ConfigError(exc.message, field="--strength") from None
     source = _clip(args.source, args.rig, "--from")
     _clip(args.target, args.rig, "--to")
     at = args.from_at
@@ -96,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"defaults for {why.motion.why(args.source, args.target)}")
     print(f"balance layer {'on' if spec.balance else 'off'}, initial guess "
           f"{'crossfade' if spec.guess else 'thesis'}, tracked tail "
-          f"{policy.format_value('tail', spec.tail)}")
+          f"{policy.format_value('tail', spec.tail)}, strength "
+          f"{policy.format_value('strength', spec.strength)}")
     print(f"initial guess fitness f = {r.fitness:.6f}  ({r.status}{': ' + r.reason if r.reason else ''})")
     print(f"hard cut fitness      f = {problem.hard_cut().fitness:.6f}  (the start state as the "
           f"cut; a run must beat it; cuts searched from t = {spec.min_duration:g} s)")
@@ -120,8 +131,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _motion_settings(spec, args: argparse.Namespace):
-    """The spec with the sigmas, --balance, --guess and --tail resolved by the defaults policy
-    (``pipeline.defaults``: an option left unset is "auto"), and why (``Resolved``)."""
+    """The spec with the sigmas, --balance, --guess, --tail and --strength resolved by the
+    defaults policy (``pipeline.defaults``: an option left unset is "auto"), and why
+    (``Resolved``)."""
     from pipeline.motion.balance import BalanceGains
     from pipeline.motion.guesses import CrossfadeGuess
     from pipeline.motion.tail import TrackedTail
@@ -131,7 +143,8 @@ def _motion_settings(spec, args: argparse.Namespace):
         spec, sigmas={n: policy.AUTO if v is None else v for n, v in sigmas.items()},
         balance={"on": BalanceGains(), "off": None}.get(args.balance, policy.AUTO),
         guess={"crossfade": CrossfadeGuess(), "thesis": None}.get(args.guess, policy.AUTO),
-        tail={"on": TrackedTail(), "off": None}.get(args.tail, policy.AUTO))
+        tail={"on": TrackedTail(), "off": None}.get(args.tail, policy.AUTO),
+        strength=policy.AUTO if args.strength is None else args.strength)
 
 
 def _f(v: float) -> str:

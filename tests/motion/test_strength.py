@@ -83,3 +83,14 @@ def test_auto_strength_follows_the_case_and_a_set_one_wins(tmp_path):
 def test_a_bad_strength_names_the_field(tmp_path, value):
     exc = error(tmp_path, _manifest(f"\nstrength = {value}"))
     assert "defaults.strength" in str(exc) and '"auto"' in str(exc)
+
+
+def test_evaluate_says_the_strength_and_takes_one(capsys):
+    from pipeline.cli import main
+
+    assert main(["evaluate", "--from", "stand", "--to", "crouch"]) == 0
+    assert "strength 1x" in capsys.readouterr().out
+    assert main(["evaluate", "--from", "stand", "--to", "crouch", "--strength", "1.5"]) == 0
+    assert "strength 1.5x" in capsys.readouterr().out
+    assert main(["evaluate", "--from", "stand", "--to", "crouch", "--strength", "0"]) == 2
+    assert "--strength: expected a number from 0.25" in capsys.readouterr().err
