@@ -42,7 +42,10 @@ Chosen per transition by its *case* (``classify``): the sigmas named in ``AUTO_S
   contact impacts make mu_J 1e5-1e6 like a footstep's. Measured on the studio graph's
   RobotExpressive Sitting@0.4 (with its seat) -> stand, crouch, Idle at 4000 samples: at 100
   every best run scored below the hard cut (f 2.6e-5 .. 2.8e-4 against 0.005 .. 0.023: no
-  transition); at 1000 all three found one (f 0.017, 0.11, 0.029).
+  transition); at 1000 all three found one (f 0.017, 0.11, 0.029). And the crossfade guess:
+  from the thesis's straight line the simulated robot never rose off the seat (the end did
+  the stand-up in 0.3 s: 0 physics better, 7 mixed, 2 falls over the three transitions at
+  seeds 14, 15, 16); from the crossfade guess it does (5 physics better, 1 mixed, 3 falls).
 
 Every moving case (out of motion, out of an in-place cycle, into motion) also gets twice the
 rig's ``strength`` (``MOVING_STRENGTH``: the torque limits' bound, 200 N m on humanoid30
@@ -138,7 +141,7 @@ DEFAULTS: dict[str, CaseDefaults] = {
                                      BalanceGains(), CrossfadeGuess(), None, MOVING_STRENGTH),
     INTO_MOTION: CaseDefaults(Sigmas(P=0.2, R=0.2, V=0.4, J=1000.0, D=1.0, S=math.inf),
                               BalanceGains(), CrossfadeGuess(), INTO_MOTION_TAIL, MOVING_STRENGTH),
-    OUT_OF_SUPPORT: CaseDefaults(replace(_STILL_SIGMAS, J=1000.0), None, None),
+    OUT_OF_SUPPORT: CaseDefaults(replace(_STILL_SIGMAS, J=1000.0), None, CrossfadeGuess()),
 }
 BASE_SIGMAS = _STILL_SIGMAS  # the sigmas not chosen per case (V, D) are these in every case
 
