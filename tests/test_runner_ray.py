@@ -236,10 +236,12 @@ def test_a_killed_worker_is_retried_and_the_store_is_unchanged(ray_embedded, ref
 
 def test_progress_moves_within_a_run(ray_embedded, tiny_manifest_text, tmp_path):
     """One long run: the workers post their evaluation counts after every batch, so snapshots
-    taken before the run finishes already count some of its evaluations. (480 evaluations, a
-    few seconds: on a loaded machine the board actor may start a second or two late.)"""
+    taken before the run finishes already count some of its evaluations. (2400 evaluations,
+    some seconds: the driver's read of the board answers one tick (0.5 s) late, so a run over
+    in two ticks shows no count in flight; 480 evaluations were that on an idle machine, and on
+    a loaded one the board actor may start a second or two late.)"""
     manifest = tmp_path / "m.toml"
-    manifest.write_text(tiny_manifest_text.replace("samples = 24", "samples = 480")
+    manifest.write_text(tiny_manifest_text.replace("samples = 24", "samples = 2400")
                         .replace("values = [200, 20]", "values = [200]")
                         .replace('samplers = ["sequential", "independent"]',
                                  'samplers = ["independent"]'))
@@ -247,6 +249,6 @@ def test_progress_moves_within_a_run(ray_embedded, tiny_manifest_text, tmp_path)
     summary = run_manifest(load_manifest(manifest), tmp_path / "run", progress_fn=seen.append)
     assert (summary.runs_done, summary.runs_failed) == (1, 0)
     during = [p.evals_done for p in seen if p.runs_done == 0]
-    assert any(0 < n < 480 for n in during), during
+    assert any(0 < n < 2400 for n in during), during
     assert during == sorted(during), "counts only grow"
-    assert seen[-1].evals_done == 480 and seen[-1].runs_done == 1
+    assert seen[-1].evals_done == 2400 and seen[-1].runs_done == 1
