@@ -53,8 +53,9 @@ instead of 100): holding RobotExpressive's Walking at 0.5 s (the body sinking at
 bent knees) takes 152 N m at a knee, and a landing out of its Running at 100 N m collapses the
 hips from 0.96 to 0.49 m. On the studio graph at its full budget (56 transitions) it took the
 verdicts from 26 physics better / 4 crossfade better (all four falls) to 27 / 2 (30 / 0 with
-the run ids, so the seeds, of before; ``docs/moving.md``, "Strength"). The still and supported cases keep the rig's own (1: the
-thesis's; left out of the run's identity, so those runs keep their ids).
+the run ids, so the seeds, of before; ``docs/moving.md``, "Strength"). The still and supported
+cases keep the rig's own (1: the thesis's; left out of the run's identity, so those runs keep
+their ids).
 
 Why these numbers (measured; ``docs/moving.md``, README's *Moving sources*): sigma_J = 100 is
 calibrated on stand -> crouch; one simulated footstep's contact impacts alone make mu_J about

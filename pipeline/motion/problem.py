@@ -58,9 +58,9 @@ class _Core:
         goal_state = target.transformed(yaw, shift, pivot)
         self.goal = Goal(goal_state, goal_state.body_pos - goal_state.body_pos[0],
                          before.body_vel, after.transformed(yaw, shift, pivot).body_vel)
-        self.torque_max = self.rig.torque_max * spec.strength  # N m, the limits' bound
         self.space = ParameterSpace(spec.control_points, self.rig.joint_range,
-                                    len(self.rig.torque_groups), self.torque_max)
+                                    len(self.rig.torque_groups),
+                                    self.rig.torque_max * spec.strength)  # the limits' bound
         lo, hi = self.rig.joint_range[:, 0], self.rig.joint_range[:, 1]
         self.start_angles = np.clip(self.start.qpos[7:], lo, hi)
         end_angles = np.clip(goal_state.qpos[7:], lo, hi)
@@ -80,7 +80,7 @@ class _Core:
         settle = self.sim if spec.balance is None else BatchSimulator(self.model, self.rig,
                                                                       capacity=1)
         self.start = _settled(_above_ground(self.start, self.rig.name), settle,
-                              self.start_angles, self.torque_max)
+                              self.start_angles, self.space.torque_max)
         self.importance = self.rig.importance
         names = self.rig.bone_names
         self.head, self.chest = names.index(self.rig.head_bone), names.index(self.rig.chest_bone)
@@ -92,7 +92,7 @@ class _Core:
         frame 0 of every rollout, since a frame is recorded before its step integrates."""
         if self._first_frame is None:
             hold = Schedule(self.start_angles[None], np.full((1, len(self.start_angles)),
-                                                             self.torque_max))
+                                                             self.space.torque_max))
             self._first_frame = self.sim.run(self.start.qpos, self.start.qvel, [hold])[0]
         return self._first_frame
 

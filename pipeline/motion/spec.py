@@ -175,8 +175,7 @@ class TransitionSpec:
     strength: float = 1.0
 
     def __post_init__(self) -> None:
-        check_strength(self.strength)
-        object.__setattr__(self, "strength", float(self.strength))
+        object.__setattr__(self, "strength", check_strength(self.strength))
         if isinstance(self.control_points, bool) or int(self.control_points) != self.control_points \
                 or self.control_points < 1:
             raise ConfigError(f"K must be an integer >= 1, got {self.control_points!r}",

@@ -16,7 +16,8 @@ from pipeline.manifest import dumps_toml, to_dict
 from pipeline.motion import build_problem
 from pipeline.motion.spec import ClipState, Sigmas, TransitionSpec
 from pipeline.rig import load_rig
-from test_manifest import BASE, error, load
+from test_manifest import error, load
+from test_manifest_settings import _with_walk
 
 WALK_CROUCH = TransitionSpec(ClipState("walk", 0.8), ClipState("crouch"),
                              sigmas=Sigmas(J=1000.0), control_points=2)
@@ -59,9 +60,7 @@ def test_stronger_servos_carry_the_body_differently():
 
 
 def _manifest(extra: str = "", pair: str = "") -> str:
-    text = BASE[:BASE.index("[[schedules]]")].replace(
-        '[states.crouch]', '[states.walk]\nclip = "walk"\nat = 0.8\n[states.crouch]')
-    text = text.replace("random_samples = 10", "random_samples = 10" + extra)
+    text = _with_walk().replace("random_samples = 10", "random_samples = 10" + extra)
     return text + f'[[transitions]]\nfrom = "walk"\nto = "crouch"\n{pair}'
 
 
