@@ -94,13 +94,14 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     result = problem.score(rollout)
     # exactly the exported clip: the same end treatment and cut (the export's own, when it
     # was written for this run with this end), clamped to the joint limits
-    at, arrival = None, 0.0
+    at, arrival, windup = None, 0.0, None
     if end is None or end == export_end(root):
         chosen_cut = exported_record(root, str(row.get("transition", "")), row).get("cut") or {}
         at, arrival = chosen_cut.get("i_max"), float(chosen_cut.get("arrival_s") or 0.0)
+        windup = chosen_cut.get("windup_rad")
     end = end or export_end(root)
     chosen = choose_cut(problem, rollout, result, fps=fps, name="transition", end=end,
-                        cut=export_cut(root), at=at, arrival=arrival)
+                        cut=export_cut(root), at=at, arrival=arrival, windup=windup)
     if context_s == CONTEXT_S:
         return chosen.motion
     return measure_motion(problem, rollout, chosen.result, chosen.clip, end=end,

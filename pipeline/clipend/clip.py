@@ -57,31 +57,37 @@ def transition_clip(problem, x: np.ndarray, *, fps: float = 30.0, name: str = "t
 
 def clip_of_rollout(problem, rollout, result, *, fps: float = 30.0, name: str = "transition",
                     anchor: str = "achieved", end: str = DEFAULT_END,
-                    arrival: float = 0.0) -> Clip:
+                    arrival: float = 0.0, windup: float | None = None) -> Clip:
     """``transition_clip`` for a rollout already simulated and scored (no second simulation);
     ``arrival``: s of the ``planted`` end's last frames blended into the target's run-in
-    (``arrival``; 0: none)."""
+    (``arrival``; 0: none); ``windup``: the bound on the ``planted`` end's velocity-term back
+    swing (rad; None: none; ``inertialize``)."""
     check_end(end)
     i_max = result.i_max if result.ok else 0
     sim = Clip(name, problem.rig.name, 1.0 / problem.frame_dt, rollout.qpos[: i_max + 1])
     times, frames = simulated_frames(sim, fps)
     goal = end_pose(problem, sim.qpos[-1], anchor)
     out = end_frames(problem, sim, times, frames, goal, end=end, place=anchor == "achieved",
-                     arrival=arrival)
+                     arrival=arrival, windup=windup)
     notes = {"fitness": result.fitness, "i_max": result.i_max, "t_max": result.t_max,
              "anchor": anchor, "end": end}
     if arrival > 0:
         notes["arrival_s"] = arrival
+    if windup is not None:
+        notes["windup_rad"] = windup
     return Clip(name, problem.rig.name, fps, out, source="simulation", notes=notes)
 
 
 def end_frames(problem, sim: Clip, times: np.ndarray, frames: np.ndarray, goal: np.ndarray, *,
-               end: str, place: bool, arrival: float = 0.0) -> np.ndarray:
+               end: str, place: bool, arrival: float = 0.0,
+               windup: float | None = None) -> np.ndarray:
     """The clip's frames (F, 7 + J) at ``times`` (F,) s with the ``end`` treatment: ``frames``
     (F, 7 + J) is ``sim`` at ``times`` (``simulated_frames``), ``goal`` (7 + J,) the last;
-    ``arrival``: s of the ``planted`` end blended into the target's run-in (0: none)."""
+    ``arrival``: s of the ``planted`` end blended into the target's run-in (0: none);
+    ``windup``: the ``planted`` end's velocity-term bound (rad; None: none)."""
     if end == "linear":
         return linear_end(frames, times, goal)
     if end == "planted":
-        return planted_end_frames(problem, sim, times, goal, place=place, arrival=arrival)
+        return planted_end_frames(problem, sim, times, goal, place=place, arrival=arrival,
+                                  windup=windup)
     return inertialize(problem.rig.name, sim, times, goal, problem.goal.state.qvel)

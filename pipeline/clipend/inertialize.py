@@ -10,7 +10,12 @@ are on the ground stay there (``docs/export.md``, "The end").
    quintic Hermite bases (``curves.hermite5``) with c, c', c'' = 0 at the window's start (the
    clip leaves the simulation without a kink) and c = d, c' = dv, c'' = 0 at its end (the clip
    arrives on the goal pose with the goal's velocity, so it runs on into the target clip). A
-   zero offset changes nothing.
+   zero offset changes nothing. The velocity term moves no position at the window's end, so
+   before it arrives with dv it swings the other way, by ``WINDUP_SHARE`` |dv| W at u = 2/3:
+   into a run (hips at 10 rad/s, W 0.8 s) that is 1.6 rad, the leg thrown back and up before
+   it is swung through. With ``windup`` each degree of freedom's velocity term runs over the
+   window's last W_v = min(W, windup / (``WINDUP_SHARE`` |dv|)) s instead, so it swings back
+   at most ``windup`` (rad; m for the root's translation).
 3. window length W follows the offset's size (``window.window_length``).
 4. feet: each foot held, slid or stepped to the goal pose's foot (``feet``), the ankle put
    there by two-bone leg IK (``leg_ik``).
@@ -42,13 +47,14 @@ from pipeline.clipend.leg_ik import LegSolver, solver_for
 from pipeline.clipend.window import bone_offset, pose_difference, window_length
 
 GROUND_PASSES = 3
+WINDUP_SHARE = 16.0 / 81.0  # -min h_v (at u = 2/3): the velocity term's back swing per |dv| W
 MAX_LOWER = 0.05  # m: the most the guard lowers the hips to reach a foot
 RAMP_TIME = 0.15  # s: the held feet's IK fades in over this much of the window's start
 
 
 def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
                 v_goal: np.ndarray, *, ground_velocity: bool = False, hold_feet: bool = False,
-                window: float | None = None) -> np.ndarray:
+                window: float | None = None, windup: float | None = None) -> np.ndarray:
     """The clip's frames (F, 7 + J) at ``times`` (F,) s with the inertialized end.
 
     sim: the simulated motion up to the cut (a ``Clip``, any frame rate); goal (7 + J,): the
@@ -56,7 +62,8 @@ def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
     also bring the root's ground-plane velocity to the goal's (else it stays the simulation's).
     hold_feet: a foot planted when the window starts stays there until it moves to the goal's
     (else it follows the simulated foot). window: the window's length (s; None: from the
-    offset, ``window_length``).
+    offset, ``window_length``). windup: the most the velocity term may swing a degree of
+    freedom back (rad, m; None: it runs over the whole window; module docstring, 2.).
     """
     solver = solver_for(rig_name)
     m = solver.model
@@ -74,14 +81,27 @@ def inertialize(rig_name: str, sim, times: np.ndarray, goal: np.ndarray,
         return out
     T = float(times[-1])
     W = window_length(max(size, 1e-3), T) if window is None else min(float(window), T)
-    u = (np.asarray(times, float) - (T - W)) / W
-    h_p, h_v = hermite5(u)
+    times = np.asarray(times, float)
+    u = (times - (T - W)) / W
+    h_p = hermite5(u)[0]
+    w_v = velocity_windows(dv, W, windup)
     for k in np.flatnonzero(u > 0):
-        mujoco.mj_integratePos(m, out[k], d * h_p[k] + dv * W * h_v[k], 1.0)
+        h_v = hermite5((times[k] - (T - w_v)) / w_v)[1]
+        mujoco.mj_integratePos(m, out[k], d * h_p[k] + dv * w_v * h_v, 1.0)
     plant_feet(solver, frames, out, times, np.flatnonzero(u > 0), T, W, hold=hold_feet,
                ramp=hold_feet)
     out[-1] = goal
     return out
+
+
+def velocity_windows(dv: np.ndarray, W: float, windup: float | None) -> np.ndarray:
+    """(6 + J,) each degree of freedom's velocity-term window (s): W, shortened where the
+    back swing ``WINDUP_SHARE`` |dv| W would pass ``windup`` (module docstring, 2.)."""
+    w = np.full(len(dv), float(W))
+    if windup is not None:
+        swing = WINDUP_SHARE * np.abs(np.asarray(dv, float))
+        w = np.where(swing * W > windup, windup / np.maximum(swing, 1e-12), w)
+    return np.maximum(w, 1e-6)
 
 
 def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.ndarray,

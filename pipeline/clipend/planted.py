@@ -28,19 +28,21 @@ from pipeline.clipend.seam import target_velocity
 
 
 def planted_end_frames(problem, sim: Clip, times: np.ndarray, goal: np.ndarray, *,
-                       place: bool = True, arrival: float = 0.0) -> np.ndarray:
+                       place: bool = True, arrival: float = 0.0,
+                       windup: float | None = None) -> np.ndarray:
     """The ``planted`` end's frames (F, 7 + J) at ``times`` (F,) s for the simulated motion
     ``sim`` ending on ``goal`` (7 + J,), placed on the planted foot unless ``place`` is False
     (the "goal" anchor keeps the literal goal placement); with ``arrival`` > 0 its last
     ``arrival`` s join the target clip's run-in (``arrival``; the cut search asks for it only
-    into a target that moves, ``arrival.target_moves``)."""
+    into a target that moves, ``arrival.target_moves``); ``windup``: the most the velocity
+    term may swing a joint back (rad; None: no bound; ``inertialize``)."""
     solver, window = solver_for(problem.rig.name), None
     if place:
         goal, window = planted_end(solver, sim_frames(solver.model, sim, times)[0], times, goal)
     dt = float(times[1] - times[0]) if len(times) > 1 else 1.0 / 30.0
     out = inertialize(problem.rig.name, sim, times, goal,
                       target_velocity(problem, solver.model, dt),
-                      ground_velocity=True, hold_feet=True, window=window)
+                      ground_velocity=True, hold_feet=True, window=window, windup=windup)
     if arrival > 0:
         out = arrive(solver.model, out, times, run_in(problem, times, out[-1]), span=arrival)
     return lift_above_ground(solver, out)

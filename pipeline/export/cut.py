@@ -17,6 +17,17 @@ elsewhere. When every cut of the window falls (the fall begins before it), the c
 fall's first frame are tried too, latest first: the trajectory up to where it is still
 standing can still beat the crossfade. ``cut = "fitness"`` keeps the fitness cut (the thesis's, 8.3).
 
+At every cut the ``planted`` end is built in each of its variants (``end_variants``): into a
+target that moves, with and without the arrival on the target's run-in; then each again with a
+bound (``WINDUP`` rad) on how far the velocity term swings a joint back before it arrives with
+the target's velocity (``pipeline.clipend.inertialize``). Into RobotExpressive's Running the
+unbounded back swing over a 0.83 s window threw the idle robot's right foot 1.4 m up and the
+leg IK onto another branch for three frames (mean squared jerk 87x the simulation's); bounded,
+the velocity term runs over a shorter window, which adds jerk of its own where the swing was
+small (stand -> crouch: 1.16x), so the bounded variants come after the unbounded ones. On the
+studio graph's 56 best runs (the shipped defaults, re-cut): 34 -> 36 physics better (Idle ->
+Running, stand -> Running), no verdict worse.
+
 Measured on the studio graph's best runs (``docs/export.md``): the fitness cut ships 9 of 56
 transitions physics better, the search 19.
 """
@@ -32,6 +43,7 @@ from pipeline.clipend.options import DEFAULT_CUT, check_cut
 
 SEARCH_BEFORE = 0.3  # s before the fitness cut
 SEARCH_AFTER = 0.4  # s after it
+WINDUP = 0.1  # rad (m for the root): the bounded variant's velocity-term back swing
 
 
 @dataclass(frozen=True)
@@ -49,12 +61,14 @@ class CutChoice:
     mode: str
     tried: int
     arrival: float = 0.0  # s: the arrival on the target's run-in (pipeline.clipend.arrival)
+    windup: float | None = None  # rad: the velocity term's bound (None: none)
 
     def describe(self) -> dict:
         """The cut as JSON for ``transition.json``: frames are the simulation's."""
         return {"mode": self.mode, "i_max": int(self.result.i_max),
                 "t_max": float(self.result.t_max), "fitness_i_max": int(self.fitness_i_max),
-                "tried": int(self.tried), "arrival_s": float(self.arrival)}
+                "tried": int(self.tried), "arrival_s": float(self.arrival),
+                "windup_rad": None if self.windup is None else float(self.windup)}
 
 
 def candidate_cuts(times: np.ndarray, i_fit: int, first: int, *, frame_s: float,
@@ -82,10 +96,10 @@ def _rank(motion, offset: int) -> tuple:
 
 def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
                cut: str = DEFAULT_CUT, at: int | None = None,
-               arrival: float = 0.0) -> CutChoice:
+               arrival: float = 0.0, windup: float | None = None) -> CutChoice:
     """The clip to ship for a simulated ``rollout`` scored as ``result`` (module docstring);
-    ``at``, ``arrival``: a cut frame and an arrival (s) already chosen (an export's, read back
-    by the report), built as they are."""
+    ``at``, ``arrival``, ``windup``: a cut frame, an arrival (s) and a velocity-term bound
+    (rad) already chosen (an export's, read back by the report), built as they are."""
     from pipeline.clipend.clip import clip_of_rollout
     from pipeline.export.preview import clamp_to_limits
     from pipeline.motion.falls import rollout_fall
@@ -95,29 +109,30 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
 
     check_cut(cut)
 
-    def build(i: int, a: float = 0.0) -> CutChoice:
+    def build(i: int, a: float = 0.0, w: float | None = None) -> CutChoice:
         r = result if i == result.i_max else dataclasses.replace(
             result, i_max=int(i), t_max=float(rollout.times[i]))
         clip, clamped = clamp_to_limits(clip_of_rollout(problem, rollout, r, fps=fps,
-                                                        name=name, end=end, arrival=a))
+                                                        name=name, end=end, arrival=a,
+                                                        windup=w))
         return CutChoice(clip, clamped, measure_motion(problem, rollout, r, clip, end=end), r,
-                         result.i_max, cut, 1, a)
+                         result.i_max, cut, 1, a, w)
 
     if at is not None and result.ok and 0 <= at < len(rollout.times):
-        return build(at, arrival)
+        return build(at, arrival, windup)
     if cut == "fitness" or not result.ok:
         return build(result.i_max)
     first = first_cut_frame(rollout.times, problem.spec.min_duration)
-    arrivals = arrival_options(problem, end, fps)
+    variants = end_variants(problem, end, fps)
     best, best_rank, tried = None, None, []
 
     def search(cuts) -> bool:
-        """Build the clips at ``cuts`` (each with every arrival) until one is physics
+        """Build the clips at ``cuts`` (each in every end variant) until one is physics
         better; keep the best by ``_rank``."""
         nonlocal best, best_rank
         for i in cuts:
-            for a in arrivals:
-                built = build(i, a)
+            for a, w in variants:
+                built = build(i, a, w)
                 rank = _rank(built.motion, i - result.i_max)
                 if best_rank is None or rank < best_rank:
                     best, best_rank = built, rank
@@ -133,14 +148,17 @@ def choose_cut(problem, rollout, result, *, fps: float, name: str, end: str,
     return dataclasses.replace(best, tried=len(tried))
 
 
-def arrival_options(problem, end: str, fps: float) -> tuple[float, ...]:
-    """The arrivals (s) to try at every cut: none, and for the ``planted`` end into a target
-    that moves, ``ARRIVAL_TIME`` (``pipeline.clipend.arrival``)."""
+def end_variants(problem, end: str, fps: float) -> tuple[tuple[float, float | None], ...]:
+    """The (arrival s, windup rad) variants of the end to build at every cut, in order: for
+    the ``planted`` end, each arrival (none, and into a target that moves ``ARRIVAL_TIME``,
+    ``pipeline.clipend.arrival``) without, then each with the velocity term's ``WINDUP``
+    bound; any other end as it is."""
     from pipeline.clipend import arrival
 
-    if end != "planted" or not arrival.target_moves(problem, fps):
-        return (0.0,)
-    return (0.0, arrival.ARRIVAL_TIME)
+    if end != "planted":
+        return ((0.0, None),)
+    arrivals = (0.0, arrival.ARRIVAL_TIME) if arrival.target_moves(problem, fps) else (0.0,)
+    return tuple((a, w) for w in (None, WINDUP) for a in arrivals)
 
 
 def before_fall(times: np.ndarray, fall_frame: int, first: int, *, frame_s: float,

@@ -58,3 +58,15 @@ def test_arriving_keeps_the_start_and_the_last_frame_and_hands_over_the_targets_
 def test_only_a_moving_target_is_arrived_on(stand_crouch):
     assert target_moves(_into_walk(), FPS)
     assert not target_moves(stand_crouch, FPS)
+
+
+def test_the_cut_search_builds_every_end_variant_unbounded_first(stand_crouch):
+    """Into a walk: no arrival and the arrival, each unbounded, then each with the velocity
+    term's bound; into a still pose no arrival; the thesis's linear end as it is."""
+    from pipeline.clipend.arrival import ARRIVAL_TIME
+    from pipeline.export.cut import WINDUP, end_variants
+
+    assert end_variants(_into_walk(), "planted", FPS) == (
+        (0.0, None), (ARRIVAL_TIME, None), (0.0, WINDUP), (ARRIVAL_TIME, WINDUP))
+    assert end_variants(stand_crouch, "planted", FPS) == ((0.0, None), (0.0, WINDUP))
+    assert end_variants(stand_crouch, "linear", FPS) == ((0.0, None),)

@@ -139,6 +139,35 @@ def test_position_and_velocity_continuous_at_both_ends_of_the_window(stand):
     assert np.abs(np.diff(vel[:, 7:13], axis=0)).max() < 0.05
 
 
+def test_the_windup_bound_keeps_the_velocity_terms_back_swing_under_it(stand):
+    """Arriving with a fast joint velocity over a long window, the velocity term first swings
+    the joint back by 16/81 |dv| W; with ``windup`` no joint swings back past the bound, and
+    the clip still ends on the goal pose with the goal's velocity."""
+    from pipeline.clipend.inertialize import WINDUP_SHARE, velocity_windows
+
+    sim, t = _made_clip(stand)
+    fps = 240.0
+    times, frames = simulated_frames(sim, fps)
+    goal = sim.qpos[-1].copy()
+    v_sim = np.zeros(len(goal) - 1)
+    mujoco.mj_differentiatePos(solver_for(RIG).model, v_sim, 1 / 240.0, sim.qpos[-2],
+                               sim.qpos[-1])
+    v_goal = v_sim.copy()
+    v_goal[6] += 8.0  # a spine hinge arriving at 8 rad/s more than the simulation's
+    W = float(times[-1])  # the whole clip, 0.8 s
+    swing = {}
+    for bound in (None, 0.1):
+        out = inertialize(RIG, sim, times, goal, v_goal, window=W, windup=bound)
+        np.testing.assert_array_equal(out[-1], goal)
+        vel = (out[-1, 7] - out[-2, 7]) * fps
+        assert vel == pytest.approx(v_goal[6], abs=0.5)  # arrives at the goal's velocity
+        swing[bound] = float(-(out[:, 7] - frames[:, 7]).min())  # the back swing, rad
+    assert swing[None] == pytest.approx(WINDUP_SHARE * 8.0 * W, rel=0.05)
+    assert swing[0.1] <= 0.1 + 1e-3 < swing[None]
+    w = velocity_windows(np.array([8.0, 0.01, 0.0]), W, 0.1)
+    assert w[0] == pytest.approx(0.1 / (WINDUP_SHARE * 8.0)) and w[1] == w[2] == W
+
+
 def _inertialized(problem):
     """The stand -> crouch guess's clip with the ``inertialize`` end, and the simulated motion
     at its frames (times (F,), frames (F, 7 + J)) it starts from."""

@@ -77,7 +77,8 @@ def test_the_export_records_its_cut_and_the_report_rebuilds_that_clip(exported, 
     row["transition"] = "stand-crouch"
     meta = json.loads((run_dir / "clips" / "stand-crouch" / "transition.json").read_text())
     cut = meta["cut"]
-    assert set(cut) == {"mode", "i_max", "t_max", "fitness_i_max", "tried", "arrival_s"}
+    assert set(cut) == {"mode", "i_max", "t_max", "fitness_i_max", "tried", "arrival_s",
+                        "windup_rad"}
     assert cut["arrival_s"] == 0.0  # a still target (crouch) is not arrived on
     motion = build_motion(run_dir, row)
     assert motion.t_max == pytest.approx(cut["t_max"])
