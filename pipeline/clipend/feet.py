@@ -27,6 +27,7 @@ STEP_TIME = 0.5  # s: longest step
 LIFT = 0.05  # m: least peak lift of a foot in a step
 STEP_DELAY = 0.05  # fraction of a step spent lifting before the foot moves (and setting down)
 LIFT_PER_M = 0.3  # m of lift per m of step, where that is more
+WARM_MISS = 0.01  # m: an IK miss past which the previous frame's leg is tried as the start
 
 
 class FootPath:
@@ -105,11 +106,33 @@ def schedule_steps(paths: list[FootPath], T: float, W: float) -> None:
         p.start, p.span = T - (len(steppers) - i) * span, span
 
 
-def solve_legs(solver: LegSolver, paths, q: np.ndarray, goals) -> np.ndarray:
-    """Pose ``q`` (7 + J,) with every leg moved onto its (ankle target, forward) in ``goals``."""
+def solve_legs(solver: LegSolver, paths, q: np.ndarray, goals,
+               warm: np.ndarray | None = None) -> np.ndarray:
+    """Pose ``q`` (7 + J,) with every leg moved onto its (ankle target, forward) in ``goals``.
+
+    warm: the previous frame's solved pose (7 + J,): where the IK from ``q``'s own leg misses
+    its ankle target by more than ``WARM_MISS``, it is solved again from that frame's leg and
+    the nearer of the two kept. The end window's joint-space correction can swing a leg far
+    from where its foot must be (into RobotExpressive's Running the right foot 0.5 m above
+    its target), and the local IK from there stops on another branch for a frame or three:
+    the previous frame's leg is a start on the path the foot is on."""
     for path, (target, forward) in zip(paths, goals):
-        q = solver.solve(q, path.leg, target, forward)
+        solved = solver.solve(q, path.leg, target, forward)
+        miss = _miss(solver, solved, path.leg, target)
+        if warm is not None and miss > WARM_MISS:
+            start = q.copy()
+            legs = [*path.leg.hip_q, path.leg.knee_q, path.leg.ankle_q]
+            start[legs] = warm[legs]
+            again = solver.solve(start, path.leg, target, forward)
+            if _miss(solver, again, path.leg, target) < miss:
+                solved = again
+        q = solved
     return q
+
+
+def _miss(solver: LegSolver, q: np.ndarray, leg, target: np.ndarray) -> float:
+    """How far (m) pose q's ankle of ``leg`` is from ``target``."""
+    return float(np.linalg.norm(target - solver.foot_frame(q, leg)[0]))
 
 
 def shortfall(solver: LegSolver, paths, q: np.ndarray, goals) -> float:

@@ -123,7 +123,7 @@ def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.nd
     dz = np.zeros(len(out))
     for k in frames:
         for _ in range(GROUND_PASSES + 1):
-            out[k] = solve_legs(solver, paths, out[k], goals[int(k)])
+            out[k] = solve_legs(solver, paths, out[k], goals[int(k)], warm=out[k - 1])
             dip = below(solver, out[k], floor[k])
             short = shortfall(solver, paths, out[k], goals[int(k)])
             if dip > 1e-6:  # never below the ground: raise the body
@@ -144,7 +144,7 @@ def plant_feet(solver: LegSolver, sim: np.ndarray, out: np.ndarray, times: np.nd
         for k in frames:
             q = base[k].copy()
             q[2] += smooth[k]
-            out[k] = solve_legs(solver, paths, q, goals[int(k)])
+            out[k] = solve_legs(solver, paths, q, goals[int(k)], warm=out[k - 1])
     if ramp:
         ramp_in(solver, base, out, times, frames, T - W, min(RAMP_TIME, W))
         raise_window(solver, floor, out, frames)

@@ -67,3 +67,37 @@ def test_a_held_foot_far_from_its_target_is_brought_closer_not_swung_away(solver
     before = _ankle_miss(solver, q, leg, target)
     after = _ankle_miss(solver, solver.solve(q, leg, target, forward), leg, target)
     assert after < before < 0.15
+
+
+# A frame of the end window on crouch -> RobotExpressive Running (the studio graph): the
+# joint-space correction has swung the right leg up (hip 2.0 rad), 0.53 m from its foot's
+# target, where the local IK stops; the previous frame's solved leg is on the foot's path
+SWUNG_POSE = [0.017089, -0.070102, 1.169940, 0.994133, -0.057693, 0.072558, 0.055735, 0.106551,
+              0.032904, -0.008844, -0.041073, -0.040872, 0.022238, -0.860025, -1.144360,
+              0.767301, 0.898870, 0.214435, 0.134965, 1.202161, -0.841805, 1.120123, -0.770891,
+              1.218715, -0.106111, -0.192191, 1.344312, 1.997160, 0.094168, 0.061911, 1.414128,
+              -0.191608, -0.550385, 0.262423, 0.561054, 1.430503, 0.460030]
+PREVIOUS_FRAME = [-0.012474, -0.068584, 1.176024, 0.989657, -0.065381, 0.120417, 0.042465,
+                  0.129852, 0.059825, -0.021611, 0.016400, -0.020070, 0.027360, -0.884120,
+                  -1.032243, 0.753714, 0.886114, 0.236498, 0.141980, 1.198706, -0.876819,
+                  1.099704, -0.669107, 1.184674, -0.079687, -0.193632, 1.317456, 0.889823,
+                  0.094672, 0.174863, 0.269735, 0.069873, 0.391215, 0.166231, 0.549881,
+                  1.120233, 0.373392]
+SWUNG_TARGET = [-0.251338, -0.174889, 0.442722]
+SWUNG_FORWARD = [0.233963, -0.297459, -0.925624]
+
+
+def test_a_leg_swung_off_its_foots_path_is_solved_from_the_previous_frame(solver):
+    from types import SimpleNamespace
+
+    from pipeline.clipend.feet import solve_legs
+
+    q, leg = np.array(SWUNG_POSE), solver.legs[1]
+    target, forward = np.array(SWUNG_TARGET), np.array(SWUNG_FORWARD)
+    path = SimpleNamespace(leg=leg)
+    alone = solve_legs(solver, [path], q, [(target, forward)])
+    warm = solve_legs(solver, [path], q, [(target, forward)], warm=np.array(PREVIOUS_FRAME))
+    assert _ankle_miss(solver, alone, leg, target) > 0.3  # the local IK stops off the path
+    assert _ankle_miss(solver, warm, leg, target) < 1e-4
+    untouched = [i for i in range(len(q)) if i not in [*leg.hip_q, leg.knee_q, leg.ankle_q]]
+    np.testing.assert_array_equal(warm[untouched], q[untouched])  # only that leg moves
