@@ -2,7 +2,9 @@
 
 Expansion: transitions x schedules x samplers x repeats -> chains; a chain is the list of runs
 over its schedule's values. A transition no schedule covers gets one single-step chain per
-default sampler and repeat in the pseudo-schedule ``single``. Chains of ``sequential``, ``cma``
+default sampler and repeat in the pseudo-schedule ``single``, and its retries after them
+(``pipeline.retries``: the repeats it runs only where its clip is not physics better, marked
+``retry``). Chains of ``sequential``, ``cma``
 and ``restart-best`` pass the sampler state from step to step; other samplers' steps are
 independent runs.
 
@@ -40,7 +42,9 @@ class RunJob:
 
     order: position in the expansion (stable; the store sorts by it). value: the schedule's
     value at this step (NaN in ``single``). previous: the run id whose sampler state this run
-    continues ("" for the first step and for unchained samplers). seed: 63-bit int.
+    continues ("" for the first step and for unchained samplers). seed: 63-bit int. retry: a
+    retry (``pipeline.retries``): run only where the transition's earlier runs do not ship
+    physics better; not part of any id (a retry is the repeat it would be).
     """
 
     order: int
@@ -62,6 +66,7 @@ class RunJob:
     previous: str
     sampler_options: tuple[tuple[str, float], ...] = ()
     warm_from: str = ""  # step 0 of a warm re-tuned chain: the run whose last state it starts from
+    retry: bool = False
 
 
 @dataclass(frozen=True)
@@ -76,22 +81,44 @@ class Chain:
     def evaluations(self) -> int:
         return sum(r.settings.samples for r in self.runs)
 
+    @property
+    def retry(self) -> bool:
+        """A retry chain (``pipeline.retries``)."""
+        return bool(self.runs) and self.runs[0].retry
+
 
 def expand(manifest: Manifest, version: str | None = None) -> list[Chain]:
-    """All chains of ``manifest`` in a stable order (transition, schedule, sampler, repeat)."""
+    """All chains of ``manifest`` in a stable order (transition, schedule, sampler, repeat),
+    then the unscheduled transitions' retries in the same order (``pipeline.retries``), so
+    retries never renumber a first run."""
+    from pipeline.retries import retries_for
+
     version = pipeline.__version__ if version is None else version
     chains: list[Chain] = []
+    later: list[tuple] = []
     for tr in manifest.transitions:
         covering = [s for s in manifest.schedules if tr.name in s.transitions]
         plans = [(s, s.samplers, s.repeats) for s in covering] or \
             [(None, manifest.samplers, manifest.repeats)]
         for schedule, samplers, repeats in plans:
             specs = step_specs(manifest, tr, schedule)
+            extra = retries_for(manifest.retries, tr.settings.samples,
+                                scheduled=schedule is not None)
             for sampler in samplers:
                 for repeat in range(repeats):
                     chains.append(_chain(manifest, tr, schedule, specs, sampler, repeat,
                                          version, sum(len(c.runs) for c in chains)))
+                later += [(tr, schedule, specs, sampler, r)
+                          for r in range(repeats, repeats + extra)]
+    for tr, schedule, specs, sampler, repeat in later:
+        chains.append(_as_retry(_chain(manifest, tr, schedule, specs, sampler, repeat, version,
+                                       sum(len(c.runs) for c in chains))))
     return chains
+
+
+def _as_retry(chain: Chain) -> Chain:
+    return dataclasses.replace(chain, runs=tuple(dataclasses.replace(r, retry=True)
+                                                 for r in chain.runs))
 
 
 def _chain(manifest, tr, schedule: ScheduleDef | None, specs, sampler: str, repeat: int,
@@ -200,16 +227,21 @@ def _clip_state(d: dict) -> ClipState:
 
 @dataclass(frozen=True)
 class ExpansionSummary:
-    """Counts of what a manifest expands to (``validate`` prints it)."""
+    """Counts of what a manifest expands to (``validate`` prints it): the first runs, and
+    the retries apart (at most: only those the clips ask for run, ``pipeline.retries``)."""
 
     transitions: int
     chains: int
     runs: int
     evaluations: int
     by_schedule: tuple[tuple[str, int, int, int], ...]  # (schedule, chains, runs, evaluations)
+    retry_runs: int = 0
+    retry_evaluations: int = 0
 
 
 def summarize(chains: list[Chain]) -> ExpansionSummary:
+    retries = [c for c in chains if c.retry]
+    chains = [c for c in chains if not c.retry]
     groups: dict[str, list[Chain]] = {}
     for c in chains:
         groups.setdefault(c.runs[0].schedule, []).append(c)
@@ -218,4 +250,5 @@ def summarize(chains: list[Chain]) -> ExpansionSummary:
     return ExpansionSummary(
         transitions=len({c.runs[0].transition for c in chains}), chains=len(chains),
         runs=sum(len(c.runs) for c in chains), evaluations=sum(c.evaluations for c in chains),
-        by_schedule=rows)
+        by_schedule=rows, retry_runs=sum(len(c.runs) for c in retries),
+        retry_evaluations=sum(c.evaluations for c in retries))

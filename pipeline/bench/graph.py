@@ -142,8 +142,11 @@ def run_full(args: argparse.Namespace) -> int:
     print(f"{manifest.name} at its full budget: {len(manifest.transitions)} transitions, "
           f"{summarize(expand(manifest)).evaluations:,} evaluations -> {out} (resumable)",
           flush=True)
+    from pipeline.export.choice import retry_gate
+
     summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
-                           progress_fn=progress_printer())
+                           progress_fn=progress_printer(), notify=print,
+                           retry_gate=retry_gate(out, workers=args.workers))
     if summary.interrupted:
         print(f"interrupted: run the same command again to resume {out}")
         return 130

@@ -234,11 +234,14 @@ def run(args: argparse.Namespace) -> int:
             for line in library_lines(delta, out):
                 console.print(line, markup=False, highlight=False)
 
+    from pipeline.export.choice import retry_gate
+
     with ProgressView(console, verbose=args.verbose) as view:
         summary = run_manifest(manifest, out, address=args.address, workers=args.workers,
                                force=args.force, progress_fn=view.update,
                                keep_checkpoints=args.keep_checkpoints, prune=args.prune,
-                               plan_fn=tell_plan, notify=note)
+                               plan_fn=tell_plan, notify=note,
+                               retry_gate=retry_gate(out, workers=args.workers))
     view.print_summary(summary, out)
     if summary.interrupted:
         console.print(f"interrupted: re-run the same command to resume {out}")

@@ -65,6 +65,9 @@ def _print_manifest(manifest, chains) -> int:
     print(f"chains       {s.chains}")
     print(f"runs         {s.runs}")
     print(f"evaluations  {s.evaluations:,}")
+    if s.retry_runs:
+        print(f"retries      up to {s.retry_runs} runs, {s.retry_evaluations:,} evaluations "
+              "(only for transitions whose clip is not physics better)")
     return s.evaluations
 
 

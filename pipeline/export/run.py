@@ -1,7 +1,9 @@
 """``export_run``: (re-)export every transition's best clip from a run directory (docs/export.md).
 
 For each transition, the run with the highest ``best_fitness`` among its ``ok`` runs (across
-schedule steps and samplers) is chosen. Its problem is rebuilt from the run directory's
+schedule steps and samplers) is chosen; a transition with several (repeats, retries) ships
+the first of them, by fitness, whose clip is physics better, else the best by verdict
+(``choice.py``). Its problem is rebuilt from the run directory's
 ``manifest.resolved.toml`` (expanded with ``pipeline.jobs`` and matched by run id; the row's
 ``spec_json`` is the fallback when the ids differ, e.g. after a version change), its best vector
 ``best/<run_id>.npy`` is simulated again, and ``clip_of_rollout`` cuts and blends it so the
@@ -34,8 +36,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
-
-import numpy as np
 
 from pipeline.errors import ConfigError, PipelineError, StoreError
 
@@ -84,19 +84,20 @@ def check_formats(formats) -> tuple[str, ...]:
     return out
 
 
-def best_rows(runs) -> tuple[dict[str, dict], list[tuple[str, str]]]:
-    """transition -> its best ok run row; plus (transition, reason) for those without one."""
+def best_rows(runs) -> tuple[dict[str, list[dict]], list[tuple[str, str]]]:
+    """transition -> its ok run rows, best fitness first (``choice.ranked_rows``); plus
+    (transition, reason) for those without one."""
+    from pipeline.export.choice import ranked_rows
+
     best, skipped = {}, []
     for name, group in runs.groupby("transition", sort=False):
-        ok = group[(group.status == "ok") & (group.best_path != "")
-                   & group.best_fitness.notna()]
-        if ok.empty:
+        ok = ranked_rows(group)
+        if not ok:
             none = best_no_transition(group)
             skipped.append((str(name), f"no transition: {none['reason']}" if none else
                             "no run finished ok"))
             continue
-        best[str(name)] = ok.sort_values(["best_fitness", "run_order"],
-                                         ascending=[False, True]).iloc[0].to_dict()
+        best[str(name)] = ok
     return best, skipped
 
 
@@ -226,9 +227,14 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
             summary.no_transition.append(name)
     from pipeline.parallel import map_ordered
 
-    tasks = [(run_dir, name, row, {row["run_id"]: specs[row["run_id"]]}
-              if row["run_id"] in specs else {}, formats, fps, bvh_scale, end, skeleton, cut)
-             for name, row in best.items()]
+    from pipeline.export.choice import judged_key, read_judged
+
+    judged = read_judged(run_dir, judged_key(end=end, cut=cut, fps=fps))  # the gate's
+    tasks = [(run_dir, name, rows, {r["run_id"]: specs[r["run_id"]] for r in rows
+                                    if r["run_id"] in specs},
+              formats, fps, bvh_scale, end, skeleton, cut,
+              {r["run_id"]: judged[r["run_id"]] for r in rows if r["run_id"] in judged})
+             for name, rows in best.items()]
     done = map_ordered(_export_task, tasks, workers=workers,
                        progress_fn=None if progress_fn is None else
                        (lambda k, n, task: progress_fn(k, n, task[1])))
@@ -268,21 +274,18 @@ def _export_task(task: tuple) -> ExportedTransition:
     return _export_one(*task)
 
 
-def _export_one(run_dir: Path, name: str, row: dict, specs: dict, formats: tuple[str, ...],
-                fps: float, bvh_scale: float, end: str, skeleton: str = "rig",
-                cut: str = "search") -> ExportedTransition:
-    """Simulate the best run again, measure its clip, and write the clip that ships."""
-    from pipeline.export.cut import choose_cut
+def _export_one(run_dir: Path, name: str, rows: list[dict], specs: dict,
+                formats: tuple[str, ...], fps: float, bvh_scale: float, end: str,
+                skeleton: str = "rig", cut: str = "search",
+                judged: dict | None = None) -> ExportedTransition:
+    """Simulate the transition's runs again (``choice.choose_run``; ``judged``: the kept
+    judgements of its runs), measure their clips, and write the clip that ships."""
+    from pipeline.export.choice import choose_run
     from pipeline.export.fallback import fallback_clip
-    from pipeline.jobs import spec_from_json
-    from pipeline.motion import build_problem
     from pipeline.quality.record import SHIPPED_PHYSICS, quality_record, shipped_for
 
-    problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
-    x = np.load(run_dir / row["best_path"], allow_pickle=False)
-    rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
-    result = problem.score(rollout)
-    chosen = choose_cut(problem, rollout, result, fps=fps, name=name, end=end, cut=cut)
+    ran = choose_run(run_dir, name, rows, specs, fps=fps, end=end, cut=cut, judged=judged)
+    row, problem, result, chosen = ran.row, ran.problem, ran.result, ran.cut
     clip, clamped, motion = chosen.clip, chosen.clamped, chosen.motion
     if shipped_for(motion.verdict) == SHIPPED_PHYSICS:
         record = quality_record(motion)

@@ -152,6 +152,7 @@ class Manifest:
     environment: Environment
     samplers: tuple[str, ...] = UNSCHEDULED_SAMPLERS
     repeats: int = 1
+    retries: int | None = None  # [defaults] retries (None: "auto"; pipeline.retries)
     sampler_options: tuple[tuple[str, float], ...] = ()
     description: str = ""
     scale: float = 1.0

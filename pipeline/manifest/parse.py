@@ -33,6 +33,7 @@ from pipeline.manifest.scene import reason as _reason
 from pipeline.motion.balance import BalanceGains
 from pipeline.motion.guesses import GUESSES, CrossfadeGuess
 from pipeline.motion.tail import TrackedTail
+from pipeline.retries import AUTO, check_retries
 from pipeline.motion.params import MAX_DURATION
 from pipeline.motion.spec import Sigmas, check_strength
 
@@ -41,7 +42,7 @@ TOP_KEYS = ("name", "description", "rig", "seed", "footstep", "defaults", "state
 SETTINGS_KEYS = ("samples", "random_samples", "batch_size", "control_points", "sigma",
                  "velocity_window", "head_penalty", "chest_penalty", "min_duration", "balance",
                  "guess", "tail", "strength")
-DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats", "warm_start")
+DEFAULTS_KEYS = SETTINGS_KEYS + ("samplers", "repeats", "warm_start", "retries")
 GOAL_KEYS = ("root_offset", "footsteps", "heading")
 PAIR_KEYS = ("from", "to", "name", "allow_same", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
 ALL_PAIRS_KEYS = ("pairs", "states", "warm_start") + GOAL_KEYS + SETTINGS_KEYS
@@ -101,6 +102,8 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
         allow_start_overlap=_reason(top.table("environment", {}), "allow_start_overlap"),
         samplers=_parse_samplers(defaults, "samplers", UNSCHEDULED_SAMPLERS),
         repeats=defaults.integer("repeats", 1, minimum=1, maximum=MAX_REPEATS, what="repeats"),
+        retries=check_retries(defaults.raw("retries", AUTO),
+                              lambda message: defaults.error(message, "retries")),
         sampler_options=_parse_sampler_options(top.table("sampler", {})),
         description=top.string("description", ""),
         **_parse_export(top.table("export", {})),

@@ -87,7 +87,8 @@ def to_dict(m: Manifest) -> dict[str, Any]:
     return {
         "name": m.name, "description": m.description, "rig": m.rig, "seed": m.seed,
         "footstep": m.footstep,
-        "defaults": {"samplers": list(m.samplers), "repeats": m.repeats},
+        "defaults": {"samplers": list(m.samplers), "repeats": m.repeats,
+                     "retries": "auto" if m.retries is None else m.retries},
         "sampler": dict(m.sampler_options),
         "states": states,
         "transitions": [_transition_dict(t) for t in m.transitions],

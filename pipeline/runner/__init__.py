@@ -64,7 +64,8 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
                  workers: int | None = None, force: bool = False,
                  progress_fn: ProgressFn | None = None, factory: str = DEFAULT_FACTORY,
                  keep_checkpoints: bool = False, prune: bool = False,
-                 plan_fn: Callable | None = None, notify: Callable[[str], None] | None = None):
+                 plan_fn: Callable | None = None, notify: Callable[[str], None] | None = None,
+                 retry_gate: Callable | None = None):
     """Run ``manifest`` into ``out_dir``; returns a ``RunSummary``.
 
     A directory of another manifest's run is a library that grows (``runner.incremental``):
@@ -100,6 +101,7 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
             plan_fn(delta)
         with ray_session(address, workers, notify=notify) as cpus:
             from pipeline.runner.driver import run_chains
+            from pipeline.runner.retry_phase import run_in_phases
 
             store.prepare(fp, resolved_text(manifest, fp),
                           {"manifest": manifest.name, "source": manifest.source,
@@ -109,9 +111,12 @@ def run_manifest(manifest: Manifest, out_dir: str | Path, *, address: str | None
             apply_library(store, delta)
             if repair(store, notify):  # a damaged warm chain's first step needs its state again
                 warm = load_warm_states(out_dir, delta, finished=set(store.finished()))
-            summary = run_chains(list(delta.chains), store, cluster_cpus=cpus,
-                                 factory=factory, progress_fn=progress_fn,
-                                 keep_checkpoints=keep_checkpoints, warm_states=warm)
+            summary = run_in_phases(
+                list(delta.chains),
+                lambda chains: run_chains(chains, store, cluster_cpus=cpus, factory=factory,
+                                          progress_fn=progress_fn,
+                                          keep_checkpoints=keep_checkpoints, warm_states=warm),
+                retry_gate, notify=notify)
             if prune and not summary.interrupted:
                 prune_library(store, delta)
             return summary
