@@ -17,33 +17,23 @@ from pipeline.store import load_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 
-TWO = """
-name = "retry-test"
-seed = 3
-[defaults]
-samples = 12
-random_samples = 4
-batch_size = 6
-control_points = 5
-{retries}
-[states.stand]
-clip = "stand"
-at = 1.0
-[states.crouch]
-clip = "crouch"
-at = 0.5
-[[transitions]]
-from = "stand"
-to = "crouch"
+BACK = """
 [[transitions]]
 from = "crouch"
 to = "stand"
 """
 
 
-def _manifest(tmp_path, retries: str = "") -> object:
+@pytest.fixture(scope="module")
+def two(exporting_manifest_text) -> str:
+    """The shared exporting manifest (stand -> crouch, 12 samples) and crouch -> stand, with a
+    ``{retries}`` line in its defaults."""
+    return exporting_manifest_text.replace("[defaults]\n", "[defaults]\n{retries}\n") + BACK
+
+
+def _manifest(tmp_path, text: str, retries: str = "") -> object:
     path = tmp_path / "m.toml"
-    path.write_text(TWO.format(retries=retries))
+    path.write_text(text.format(retries=retries))
     return load_manifest(path)
 
 
@@ -55,14 +45,14 @@ def test_auto_retries_a_full_budget_once_and_a_quick_look_or_a_sweep_never():
 
 
 @pytest.mark.parametrize("bad", ['"twice"', "-1", f"{MAX_RETRIES + 1}", "1.5", "true"])
-def test_a_bad_retries_setting_is_one_error_naming_it(tmp_path, bad):
+def test_a_bad_retries_setting_is_one_error_naming_it(tmp_path, two, bad):
     with pytest.raises(ManifestError) as err:
-        _manifest(tmp_path, f"retries = {bad}")
+        _manifest(tmp_path, two, f"retries = {bad}")
     assert "defaults.retries" in str(err.value) and '"auto"' in str(err.value)
 
 
-def test_retries_come_last_with_the_ids_of_the_next_repeat(tmp_path):
-    m = _manifest(tmp_path, "retries = 2")
+def test_retries_come_last_with_the_ids_of_the_next_repeat(tmp_path, two):
+    m = _manifest(tmp_path, two, "retries = 2")
     chains = expand(m)
     assert [c.retry for c in chains] == [False, False, True, True, True, True]
     again = {r.run_id: r for c in expand(dataclasses.replace(m, retries=0).with_repeats(3))
@@ -85,8 +75,8 @@ def test_the_studio_graph_may_retry_each_transition_once():
     assert m.retries is None and (s.runs, s.retry_runs) == (56, 56)
 
 
-def test_each_level_runs_only_what_the_gate_names(tmp_path):
-    chains = expand(_manifest(tmp_path, "retries = 2"))
+def test_each_level_runs_only_what_the_gate_names(tmp_path, two):
+    chains = expand(_manifest(tmp_path, two, "retries = 2"))
     ran, asked = [], []
 
     def run(cs):
@@ -110,7 +100,7 @@ def test_each_level_runs_only_what_the_gate_names(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def retried(tmp_path_factory):
+def retried(tmp_path_factory, two):
     """The two-transition manifest with one retry, run on a local Ray with the export's own
     gate: at 12 samples no clip is physics better, so both transitions run again."""
     from pipeline.export.choice import retry_gate
@@ -121,7 +111,7 @@ def retried(tmp_path_factory):
     out = tmp / "run"
     notes: list[str] = []
     with ray_session(workers=2):
-        summary = run_manifest(_manifest(tmp, "retries = 1"), out, notify=notes.append,
+        summary = run_manifest(_manifest(tmp, two, "retries = 1"), out, notify=notes.append,
                                retry_gate=retry_gate(out, workers=1))
     return out, summary, notes
 

@@ -76,16 +76,20 @@ def library_lines(delta, out) -> list[str]:
     prev = delta.previous
     if prev is None or prev.fingerprint is None:
         return [f"library      {out}: a new run directory"]
-    n_run = len(delta.resumed) + len(delta.changed) + len(delta.added)
+    # retries not yet run are counted apart: they run only where a clip asks (pipeline.retries)
+    retry = {r.run_id for c in delta.chains if c.retry for r in c.runs}
+    resumed, changed, added = ([r for r in ids if r not in retry]
+                               for ids in (delta.resumed, delta.changed, delta.added))
+    waiting = len(retry & set(delta.resumed + delta.changed + delta.added))
+    later = f"; {waiting} retry run(s) where a clip asks for one" if waiting else ""
     if not delta.grows:
         return [f"library      {out}: this manifest's run; {len(delta.kept)} run(s) finished, "
-                f"{n_run} to run (a resume)"]
+                f"{len(resumed) + len(changed) + len(added)} to run (a resume){later}"]
     restored = f" ({len(delta.restored)} restored from retired)" if delta.restored else ""
     lines = [f"library      {out}: {len(delta.kept)} run(s) kept{restored}, "
-             f"{len(delta.resumed)} resumed, {len(delta.changed)} changed, "
-             f"{len(delta.added)} added, {len(delta.retired)} retired"]
-    for label, ids in (("changed", delta.changed), ("added", delta.added),
-                       ("resumed", delta.resumed)):
+             f"{len(resumed)} resumed, {len(changed)} changed, "
+             f"{len(added)} added, {len(delta.retired)} retired{later}"]
+    for label, ids in (("changed", changed), ("added", added), ("resumed", resumed)):
         if ids:
             lines.append(f"  {label:<10} " + ", ".join(delta.transitions(ids))
                          + f" ({len(ids)} run(s))")
