@@ -99,6 +99,19 @@ def test_each_level_runs_only_what_the_gate_names(tmp_path, two):
     assert ran == [[("stand-crouch", 0), ("crouch-stand", 0)]]
 
 
+def test_ctrl_c_while_judging_ends_the_run_interrupted(tmp_path, two):
+    from pipeline.runner.driver import RunSummary
+
+    chains = expand(_manifest(tmp_path, two, "retries = 1"))
+    ran = []
+
+    def gate(names):
+        raise KeyboardInterrupt
+
+    summary = run_in_phases(chains, lambda cs: ran.append(cs) or RunSummary(len(cs)), gate)
+    assert summary.interrupted and len(ran) == 1  # the first runs only; a resume judges again
+
+
 @pytest.fixture(scope="module")
 def retried(tmp_path_factory, two):
     """The two-transition manifest with one retry, run on a local Ray with the export's own

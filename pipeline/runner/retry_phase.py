@@ -44,7 +44,11 @@ def run_in_phases(chains: list[Chain], run: Callable[[list[Chain]], object],
         return summary
     for k, level in enumerate(levels(chains), 1):
         names = list(dict.fromkeys(c.runs[0].transition for c in level))
-        needed = set(gate(names))
+        try:
+            needed = set(gate(names))
+        except KeyboardInterrupt:  # Ctrl-C while judging: an interrupted run, resumable
+            summary.interrupted = True
+            break
         todo = [c for c in level if c.runs[0].transition in needed]
         if notify is not None:
             notify(f"retry {k}: {len(needed)} of {len(names)} transitions do not ship physics "
