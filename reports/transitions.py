@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from pipeline.quality.motion import CONTEXT_S, Motion, measure, measure_motion  # noqa: F401
@@ -83,25 +82,18 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     crossfade (``pipeline.quality.motion.measure_motion``).
 
     end: the end treatment (None: the run directory's manifest's, as the export uses)."""
-    from pipeline.export.cut import choose_cut
+    from pipeline.export.choice import rebuild_run
     from pipeline.export.run import export_cut, export_end
-    from pipeline.jobs import spec_from_json
-    from pipeline.motion import build_problem
 
-    problem = build_problem(spec_from_json(row["spec_json"]))
-    x = np.load(root / row["best_path"], allow_pickle=False)
-    rollout = problem.simulate(np.asarray(x, float)[None])[0]
-    result = problem.score(rollout)
     # exactly the exported clip: the same end treatment and cut (the export's own, when it
     # was written for this run with this end), clamped to the joint limits
-    at, arrival, windup = None, 0.0, None
+    again = None
     if end is None or end == export_end(root):
         chosen_cut = exported_record(root, str(row.get("transition", "")), row).get("cut") or {}
-        at, arrival = chosen_cut.get("i_max"), float(chosen_cut.get("arrival_s") or 0.0)
-        windup = chosen_cut.get("windup_rad")
+        again = chosen_cut if chosen_cut.get("i_max") is not None else None
     end = end or export_end(root)
-    chosen = choose_cut(problem, rollout, result, fps=fps, name="transition", end=end,
-                        cut=export_cut(root), at=at, arrival=arrival, windup=windup)
+    problem, rollout, _, chosen = rebuild_run(root, "transition", row, {}, fps=fps, end=end,
+                                              cut=export_cut(root), again=again)
     if context_s == CONTEXT_S:
         return chosen.motion
     return measure_motion(problem, rollout, chosen.result, chosen.clip, end=end,

@@ -94,7 +94,7 @@ def choose_run(run_dir: Path, name: str, rows: list[dict], specs: dict, *, fps: 
         if rid in judged:
             verdict = judged[rid]["verdict"]
         else:
-            built[rid] = _judge(run_dir, name, row, specs, fps=fps, end=end, cut=cut)
+            built[rid] = rebuild_run(run_dir, name, row, specs, fps=fps, end=end, cut=cut)
             chosen = built[rid][-1]
             verdict = chosen.motion.verdict
             fresh[rid] = {"verdict": verdict, "cut": chosen.describe()}
@@ -105,20 +105,21 @@ def choose_run(run_dir: Path, name: str, rows: list[dict], specs: dict, *, fps: 
             break
     rid = best["run_id"]
     if rid not in built:  # judged before: rebuild the clip it chose, as it chose it
-        built[rid] = _judge(run_dir, name, best, specs, fps=fps, end=end, cut=cut,
+        built[rid] = rebuild_run(run_dir, name, best, specs, fps=fps, end=end, cut=cut,
                             again=judged[rid]["cut"])
     return Chosen(best, *built[rid], judged=fresh)
 
 
-def _judge(run_dir: Path, name: str, row: dict, specs: dict, *, fps: float, end: str,
-           cut: str, again: dict | None = None) -> tuple:
+def rebuild_run(run_dir: Path, name: str, row: dict, specs: dict, *, fps: float, end: str,
+                cut: str, again: dict | None = None) -> tuple:
     """(problem, rollout, result, CutChoice) of one run: its cut searched, or (``again``: a
-    kept judgement's cut) that cut rebuilt."""
+    cut as ``CutChoice.describe`` records it, a kept judgement's or an exported sidecar's)
+    that cut rebuilt. The report rebuilds the exported clips with it too."""
     from pipeline.export.cut import choose_cut
     from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
 
-    problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
+    problem = build_problem(specs.get(row.get("run_id")) or spec_from_json(row["spec_json"]))
     x = np.load(Path(run_dir) / row["best_path"], allow_pickle=False)
     rollout = problem.simulate(np.asarray(x, dtype=float)[None])[0]
     result = problem.score(rollout)
@@ -128,7 +129,7 @@ def _judge(run_dir: Path, name: str, row: dict, specs: dict, *, fps: float, end:
     chosen = choose_cut(problem, rollout, result, fps=fps, name=name, end=end, cut=cut,
                         at=int(again["i_max"]), arrival=float(again.get("arrival_s") or 0.0),
                         windup=again.get("windup_rad"))
-    return problem, rollout, result, dataclasses.replace(chosen, tried=int(again["tried"]))
+    return problem, rollout, result, dataclasses.replace(chosen, tried=int(again.get("tried", 1)))
 
 
 def _needs_retry(task: tuple) -> tuple[bool, dict]:
