@@ -18,7 +18,8 @@ higher: the same run id and seed, so a later ``repeats`` keeps it.
 
 The retries run after every first run has finished: which transitions need one is decided
 by a *gate* the caller gives ``run_manifest`` (``pipeline.export.choice.retry_gate``: the
-verdicts of the runs so far); the decision is a function of the finished runs, so a resume
+verdicts of the runs so far, a clip the export ships through a still state counted as the
+export counts it, ``pipeline.export.via``); the decision is a function of the finished runs, so a resume
 decides the same.
 """
 

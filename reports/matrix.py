@@ -94,11 +94,13 @@ def _cell(v, href: str, thumb: str, by_verdict: bool) -> str:
     color = VERDICT_COLORS.get(verdict, "#e4e7eb") if by_verdict else fitness_color(f)
     tip = f"{r.get('source', '')} → {r.get('target', '')} · f = {num(f, '{:.3g}')}"
     tip += f" · {verdict}" if verdict else ""
+    via = ((getattr(v, "record", None) or {}).get("via") or {}).get("state", "")
+    tip += f" · via {via}" if via else ""
     img = (f'<img data-kind="thumb" src="{thumb}" width="{THUMB_W}" alt="{esc(v.name)}">'
            if thumb else "")
-    label = num(f, "{:.3g}") if r else "no ok run"
+    label = (num(f, "{:.3g}") if r else "no ok run") + (f" · via {via}" if via else "")
     return (f'<td style="background:{color};color:{_ink(color)}" data-transition="{esc(v.name)}" '
-            f'data-fitness="{esc(repr(f))}" data-verdict="{esc(verdict)}">'
+            f'data-fitness="{esc(repr(f))}" data-verdict="{esc(verdict)}" data-via="{esc(via)}">'
             f'<a href="{esc(href)}" title="{esc(tip)}">{img}<span>{esc(label)}</span></a></td>')
 
 

@@ -202,10 +202,10 @@ def _metrics_block(v: TransitionView) -> str:
     why = ("every shipping target met" if not failed else "missed: " + "; ".join(
         f"{esc(c.name)} {c.value:.3g} &gt; {c.limit:.3g}" for c in failed))
     ships = (' The export ships the <b>inertialized crossfade</b> in its place.'
-             if v.shipped == SHIPPED_CROSSFADE else "")
+             if v.shipped == SHIPPED_CROSSFADE else "") + _via_note(v.record.get("via"))
     head = (f'<p class="limit" data-kind="verdict" data-verdict="{esc(v.verdict)}" '
             f'data-shipped="{esc(v.shipped)}">Ship: {_verdict_pill(v.verdict)} '
-            f'<span class="unit">({why})</span>{ships}</p>')
+            f'<span class="unit">({why})</span>.{ships}</p>')
     end = {"planted": "its end inertialized onto the goal pose placed on the simulation's "
                       "planted foot, feet kept by leg IK",
            "inertialize": "its end inertialized onto the goal pose, planted feet kept by leg IK",
@@ -221,6 +221,15 @@ def _metrics_block(v: TransitionView) -> str:
     return ("<h4>Best clip vs crossfade</h4>" + head
             + table(["metric", "unblended physics", "exported physics", "crossfade"], rows,
                     numeric=(1, 2, 3), row_attrs=attrs, cls="metrics-table") + note)
+
+
+def _via_note(via) -> str:
+    """One sentence for a clip shipped through a still state (``pipeline.export.via``)."""
+    if not isinstance(via, dict) or not via.get("legs"):
+        return ""
+    legs = " then ".join(esc(str(g.get("transition", ""))) for g in via["legs"])
+    return (f' Shipped <b>through {esc(str(via.get("state", "")))}</b>: the exported {legs}, '
+            f'joined at that pose (the one-step clip: {esc(str(via.get("direct", "")))}).')
 
 
 def _no_transition_ships(v: TransitionView) -> str:

@@ -3,7 +3,8 @@
 The best run of a transition is the one the export chose when ``clips/<transition>/*.json``
 names a ``run_id``; otherwise the ok run with the highest ``best_fitness`` (over every schedule
 step and sampler, as the export does). The best clip is rebuilt from ``best/<run_id>.npy`` and
-the run's ``spec_json`` exactly as the export builds it: ``clip_of_rollout`` with the end
+the run's ``spec_json`` exactly as the export builds it (a transition the export shipped
+through a still state, ``pipeline.export.via``, as that composite): ``clip_of_rollout`` with the end
 treatment of the run's manifest (``[export] end``: "planted" by default, the thesis's linear
 blend in the thesis manifests), and measured by the export's own function
 (``pipeline.quality.motion``): the clip as exported ("physics"), the crossfade of the same
@@ -89,7 +90,13 @@ def build_motion(root: Path, row: dict, *, fps: float = FPS, context_s: float = 
     # was written for this run with this end), clamped to the joint limits
     again = None
     if end is None or end == export_end(root):
-        chosen_cut = exported_record(root, str(row.get("transition", "")), row).get("cut") or {}
+        record = exported_record(root, str(row.get("transition", "")), row)
+        if record.get("via") and context_s == CONTEXT_S:  # shipped through a still state
+            from pipeline.export.via import rebuild_via
+
+            return rebuild_via(root, row, record["via"], fps=fps, end=export_end(root),
+                               cut=export_cut(root))
+        chosen_cut = record.get("cut") or {}
         again = chosen_cut if chosen_cut.get("i_max") is not None else None
     end = end or export_end(root)
     problem, rollout, _, chosen = rebuild_run(root, "transition", row, {}, fps=fps, end=end,

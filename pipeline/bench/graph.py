@@ -116,7 +116,8 @@ def verdict_result(out: Path, t0: float) -> dict:
     summary = export_run(out)
     print(f"export: {len(summary.exported)} transitions in {time.perf_counter() - t1:.1f} s, "
           f"{sum(e.shipped == 'crossfade' for e in summary.exported)} of them ship the "
-          "crossfade" + (f", {len(summary.failed)} failed" if summary.failed else ""))
+          "crossfade" + (f", {len(summary.via)} through a still state" if summary.via else "")
+          + (f", {len(summary.failed)} failed" if summary.failed else ""))
     result = graph_tally(out)
     for line in describe(result):
         print(line)

@@ -67,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"skipped {name}: {reason}")
         for item in summary.exported:
             files = ", ".join(sorted(p.name for p in item.files.values()))
+            via = f" via {item.via}" if item.via else ""
             print(f"{item.transition}: fitness {item.fitness:.4g} (run {item.run_id}), ships "
-                  f"{item.shipped} -> {item.folder} [{files}]")
+                  f"{item.shipped}{via} -> {item.folder} [{files}]")
         if not summary.exported:
             print(f"nothing to export in {args.run_dir}")
             return 1

@@ -8,7 +8,9 @@ then by fitness. So a retry that finds a better clip ships it, and a run of high
 whose clip loses does not hide one that wins.
 
 ``retry_gate(run_dir)`` is the gate ``run_manifest`` asks between its phases: the
-transitions whose runs so far ship nothing physics better (no ok run counts as none).
+transitions whose runs so far ship nothing physics better (no ok run counts as none), where
+a transition out of or into a seat the export will ship physics better through a still state
+(``via.choose_via``, on what the others ship so far) ships physics better.
 
 Judging a run means searching its cut (tens of clips built and measured), so each judgement
 is kept in the run directory's ``judged.json`` (run id -> verdict and the cut chosen, valid
@@ -132,20 +134,41 @@ def rebuild_run(run_dir: Path, name: str, row: dict, specs: dict, *, fps: float,
     return problem, rollout, result, dataclasses.replace(chosen, tried=int(again.get("tried", 1)))
 
 
-def _needs_retry(task: tuple) -> tuple[bool, dict]:
+def _needs_retry(task: tuple) -> tuple[bool, dict, dict | None]:
     """One transition's gate in a worker process: (no ok run or none physics better, the
-    judgements made)."""
+    judgements made, what ships as ``via.choose_via`` reads an export's sidecar: its states,
+    verdict, run id and cut; None without an ok run)."""
+    from pipeline.quality.record import shipped_for
     from pipeline.quality.verdict import PHYSICS_BETTER
 
     run_dir, name, rows, end, cut, judged = task
     if not rows:
-        return True, {}
+        return True, {}, None
     chosen = choose_run(run_dir, name, rows, {}, fps=GATE_FPS, end=end, cut=cut,
                         judged=judged)
-    return chosen.cut.motion.verdict != PHYSICS_BETTER, chosen.judged
+    verdict = chosen.cut.motion.verdict
+    ships = {"source": {"state": str(chosen.row["source"])},
+             "target": {"state": str(chosen.row["target"])}, "verdict": verdict,
+             "shipped": shipped_for(verdict), "run_id": chosen.row["run_id"],
+             "cut": chosen.cut.describe()}
+    return verdict != PHYSICS_BETTER, chosen.judged, ships
 
 
 GATE_FPS = 30.0  # Hz: the export's default frame rate, so its judgements serve the export
+
+
+def _rescued(run_dir: Path, tasks: list[tuple], done: list, key: dict) -> set[str]:
+    """The gated transitions the export will ship physics better through a still state
+    (``via.choose_via`` on what each ships so far), unless the manifest turned that off."""
+    from pipeline.export.via import choose_via, via_enabled
+
+    if not via_enabled(run_dir):
+        return set()
+    metas = {t[1]: out[2] for t, (out, error) in zip(tasks, done)
+             if error is None and out[2] is not None}
+    rows = {t[1]: t[2] for t in tasks}
+    return set(choose_via(run_dir, metas, rows, {}, fps=GATE_FPS, end=key["end"],
+                          cut=key["cut"]))
 
 
 def retry_gate(run_dir: str | Path, *, workers: int | None = None):
@@ -172,7 +195,9 @@ def retry_gate(run_dir: str | Path, *, workers: int | None = None):
         done = map_ordered(_needs_retry, tasks, workers=workers)
         write_judged(run_dir, key, {rid: j for out, error in done if error is None
                                     for rid, j in out[1].items()})
-        # a transition that cannot be judged (a clip file gone ...) is not retried
-        return [t[1] for t, (out, error) in zip(tasks, done) if error is None and out[0]]
+        # a transition that cannot be judged (a clip file gone ...) is not retried, nor one
+        # the export will ship physics better through a still state (via.py)
+        failing = [t[1] for t, (out, error) in zip(tasks, done) if error is None and out[0]]
+        return [n for n in failing if n not in _rescued(run_dir, tasks, done, key)]
 
     return gate

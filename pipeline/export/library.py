@@ -17,14 +17,14 @@ clip of the graph as a named animation:
     states: {name: {animation, clip, time, duration}},
     transitions: [{name, from, to, file, animation, duration, leave_time, enter_time,
                    fitness, status, verdict, shipped, falls, metrics, self_penetration_bodies,
-                   checks}],
+                   checks, via}],
     missing: [{name, reason}]     transitions without an exported clip (no run finished ok,
                                   or the export failed)
     missing_states: [{name, reason}]   states whose clip could not be loaded (not in the library)
 
 ``verdict`` ... ``checks`` are the export's quality record of the transition, copied from its
 sidecar (``pipeline.quality.record``): which clip ships and why, each check with its value and
-limit. Both files are written atomically; ``write_library`` reads only the run directory
+limit; ``via`` the still state a composite passes through (``via.py``), null for none. Both files are written atomically; ``write_library`` reads only the run directory
 (resolved manifest, the exported transitions' GLB and JSON sidecars).
 """
 
@@ -45,7 +45,8 @@ from pipeline.export.glb import FLOAT, _Packer, gltf_document
 from pipeline.export.graphfile import GRAPH, read_graph, write_graph  # noqa: F401
 
 SCHEMA = 1
-RECORD_KEYS = ("verdict", "shipped", "falls", "metrics", "self_penetration_bodies", "checks")
+RECORD_KEYS = ("verdict", "shipped", "falls", "metrics", "self_penetration_bodies", "checks",
+               "via")
 LIBRARY = "library.glb"
 _WIDTH = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
 

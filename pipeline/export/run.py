@@ -53,6 +53,7 @@ class ExportedTransition:
     files: dict[str, Path]
     fitness: float
     shipped: str = "physics"  # which clip the files hold: "physics" or "crossfade"
+    via: str = ""  # the still state a composite passes through (via.py), "" for none
 
 
 @dataclass
@@ -67,6 +68,7 @@ class ExportSummary:
     skipped: list[tuple[str, str]] = field(default_factory=list)
     library: Path | None = None  # clips/library.glb (with clips/graph.json), when GLB is asked
     no_transition: list[str] = field(default_factory=list)  # runs found no transition
+    via: list[str] = field(default_factory=list)  # shipped through a still state (via.py)
 
     @property
     def failed(self) -> list[tuple[str, str]]:
@@ -243,12 +245,32 @@ def export_run(run_dir: str | Path, *, formats=FORMATS, fps: float = 30.0,
             summary.skipped.append((task[1], str(error)))
         else:
             summary.exported.append(exported)
+    _ship_via(run_dir, summary, best, specs, formats, fps, bvh_scale, end, skeleton, cut)
     if "glb" in formats:  # the whole graph in one file for an engine (library.py)
         from pipeline.export.library import write_library
 
         summary.library = write_library(run_dir, summary.exported, summary.skipped, fps=fps,
                                         skeleton=skeleton)
     return summary
+
+
+def _ship_via(run_dir: Path, summary: ExportSummary, best: dict, specs: dict, formats,
+              fps: float, bvh_scale: float, end: str, skeleton: str, cut: str) -> None:
+    """Out of or into a seat, the composite through a still state where it wins (``via.py``):
+    its files replace the one-step clip's; not when the manifest says ``[export] via = false``."""
+    from pipeline.export.via import read_metas, ship_via, via_enabled
+
+    if not via_enabled(run_dir):
+        return
+
+    def write(name, row, problem, clip, clamped, extra):
+        return _write(run_dir, name, row, problem, clip, clamped, formats, bvh_scale, extra,
+                      skeleton)
+
+    done = ship_via(run_dir, read_metas(summary.exported), best, specs, fps=fps, end=end,
+                    cut=cut, write=write)
+    summary.exported = [done.get(e.transition, e) for e in summary.exported]
+    summary.via = sorted(done)
 
 
 def _check_skeleton(run_dir: Path, skeleton: str | None) -> str:
@@ -335,7 +357,8 @@ def _write(run_dir: Path, name: str, row: dict, problem, clip, clamped: dict, fo
     text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
     atomic_write_bytes(files["transition.json"], text.encode())
     return ExportedTransition(name, str(row["run_id"]), folder, files,
-                              float(row["best_fitness"]), str(meta["shipped"]))
+                              float(row["best_fitness"]), str(meta["shipped"]),
+                              str((meta.get("via") or {}).get("state", "")))
 
 
 def _encode(clip, fmt: str, bvh_scale: float) -> bytes:

@@ -161,6 +161,7 @@ class Manifest:
     export_end: str = policy.END  # [export] end: the clip's end treatment (docs/export.md)
     export_cut: str = policy.CUT  # [export] cut: "search" or "fitness" (docs/export.md)
     export_skeleton: str = "rig"  # [export] skeleton: "rig" or "source" (docs/export.md)
+    export_via: bool = True  # [export] via: out of / into a seat through a still state
     allow_start_overlap: str = ""
     warnings: tuple[str, ...] = ()
 

@@ -113,11 +113,12 @@ def parse_manifest(data: dict, source: Path) -> Manifest:
 def _parse_export(t: Table) -> dict:
     """``[export] end``: the exported clip's end treatment (``pipeline.clipend.options``);
     ``cut``: where it is cut (``pipeline.export.cut``); ``skeleton``: "rig" or "source"
-    (``pipeline.clips.character``)."""
+    (``pipeline.clips.character``); ``via``: whether a transition out of or into a seat may
+    ship through a still state (``pipeline.export.via``)."""
     from pipeline.clipend.options import CUTS, END_TREATMENTS
     from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS
 
-    t.finish(("end", "cut", "skeleton"))
+    t.finish(("end", "cut", "skeleton", "via"))
     skeleton = t.string("skeleton", DEFAULT_SKELETON,
                         expected=" or ".join(f'"{k}"' for k in SKELETONS))
     if skeleton not in SKELETONS:
@@ -130,7 +131,8 @@ def _parse_export(t: Table) -> dict:
     cut = t.string("cut", policy.CUT, expected=" or ".join(f'"{c}"' for c in CUTS))
     if cut not in CUTS:
         raise t.error(f"expected {' or '.join(repr(c) for c in CUTS)}, got {cut!r}", "cut")
-    return {"export_end": end, "export_cut": cut, "export_skeleton": skeleton}
+    return {"export_end": end, "export_cut": cut, "export_skeleton": skeleton,
+            "export_via": t.boolean("via", True)}
 
 
 def _parse_settings(t: Table, base: RunSettings) -> RunSettings:

@@ -97,7 +97,8 @@ def to_dict(m: Manifest) -> dict[str, Any]:
                        "samplers": list(s.samplers), "repeats": s.repeats,
                        "transitions": list(s.transitions)} for s in m.schedules],
         "export": {"end": m.export_end, "cut": m.export_cut,
-                   "skeleton": m.export_skeleton},
+                   "skeleton": m.export_skeleton,
+                   **({} if m.export_via else {"via": False})},  # the default left out
     }
 
 

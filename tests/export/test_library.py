@@ -76,7 +76,8 @@ def test_graph_json(exported, graph):
         assert (t["leave_time"], t["enter_time"]) == (side["source"]["leave_time"],
                                                        side["target"]["enter_time"])
         assert t["fitness"] == side["fitness"]
-        assert {k: t[k] for k in RECORD_KEYS} == {k: side[k] for k in RECORD_KEYS}
+        # via: null in the graph, absent from the sidecar, unless through a still state
+        assert {k: t[k] for k in RECORD_KEYS} == {k: side.get(k) for k in RECORD_KEYS}
 
 
 def test_export_alone_writes_every_verdict_its_checks_and_the_shipped_clip(graph):
