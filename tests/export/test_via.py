@@ -63,6 +63,9 @@ to = "low"
 [[transitions]]
 from = "seat"
 to = "low"
+
+[export]
+cut = "fitness"  # one clip per run: the composite does not depend on how its legs were cut
 """
 
 
@@ -189,7 +192,7 @@ def test_the_composite_plays_both_exported_clips(seat_run):
     row = next(r for r in rows["seat-low"] if r["run_id"] == metas["seat-low"]["run_id"])
     problem = build_problem(specs[row["run_id"]])
     via = build_via(run_dir, "seat-low", problem, "mid", legs, fps=30.0, end=end,
-                    cut="search", specs=specs)
+                    cut="fitness", specs=specs)
     n1, n2 = (metas[n]["clip"]["frames"] for n in ("seat-mid", "mid-low"))
     assert via.clip.n_frames == n1 + n2 - 1
     head = load_clip(str(run_dir / "clips" / "seat-mid" / "transition.bvh"), rig="humanoid30")
@@ -203,7 +206,7 @@ def test_the_composite_plays_both_exported_clips(seat_run):
     assert record["state"] == "mid" and [g["transition"] for g in record["legs"]] == \
         ["seat-mid", "mid-low"]
     again = rebuild_via(run_dir, row, json.loads(json.dumps(record)), fps=30.0, end=end,
-                        cut="search")
+                        cut="fitness")
     np.testing.assert_array_equal(again.physics, m.physics)
 
 
@@ -221,18 +224,18 @@ def test_ship_via_ships_the_composite_only_where_it_wins(seat_run):
         return name
 
     plain = {n: {**m, "verdict": "mixed"} for n, m in metas.items()}
-    assert ship_via(run_dir, plain, rows, specs, fps=30.0, end=end, cut="search",
+    assert ship_via(run_dir, plain, rows, specs, fps=30.0, end=end, cut="fitness",
                     write=write) == {}
     marked = {n: {**m, "verdict": "physics better" if n != "seat-low" else "mixed",
                   "shipped": "physics"} for n, m in metas.items()}
-    done = ship_via(run_dir, marked, rows, specs, fps=30.0, end=end, cut="search", write=write)
+    done = ship_via(run_dir, marked, rows, specs, fps=30.0, end=end, cut="fitness", write=write)
     legs = tuple(Leg(n, next(r for r in rows[n] if r["run_id"] == metas[n]["run_id"]),
                      metas[n]["cut"]) for n in ("seat-mid", "mid-low"))
     from pipeline.motion import build_problem
 
     row = next(r for r in rows["seat-low"] if r["run_id"] == metas["seat-low"]["run_id"])
     verdict = build_via(run_dir, "seat-low", build_problem(specs[row["run_id"]]), "mid", legs,
-                        fps=30.0, end=end, cut="search", specs=specs).motion.verdict
+                        fps=30.0, end=end, cut="fitness", specs=specs).motion.verdict
     assert ("seat-low" in done) == (verdict == "physics better")
     for name, extra in written:
         assert extra["verdict"] == "physics better" and extra["via"]["state"] == "mid"
@@ -251,7 +254,7 @@ def test_export_via_false_is_read_written_and_checked(tmp_path):
     on = tmp_path / "on.toml"
     on.write_text(text)
     off = tmp_path / "off.toml"
-    off.write_text(text + "\n[export]\nvia = false\n")
+    off.write_text(text.replace("[export]\n", "[export]\nvia = false\n"))
     m_on, m_off = load_manifest(on), load_manifest(off)
     assert m_on.export_via is True and m_off.export_via is False
     r_on = resolved_text(m_on, fingerprint(m_on, pipeline.__version__))
@@ -260,7 +263,7 @@ def test_export_via_false_is_read_written_and_checked(tmp_path):
     again = tmp_path / "again.toml"
     again.write_text(r_off)
     assert load_manifest(again).export_via is False
-    off.write_text(text + '\n[export]\nvia = "no"\n')
+    off.write_text(text.replace("[export]\n", '[export]\nvia = "no"\n'))
     with pytest.raises(ConfigError, match=r"export\.via: expected true or false"):
         load_manifest(off)
 
@@ -280,7 +283,7 @@ def test_the_retry_gate_leaves_out_only_what_ships_through_a_state(seat_run, tmp
     failing = sorted(n for n, m in metas.items() if m["verdict"] != "physics better")
     rows, _ = best_rows(load_runs(copy))
     specs, end = _specs(copy)
-    rescued = set(choose_via(copy, metas, rows, specs, fps=30.0, end=end, cut="search"))
+    rescued = set(choose_via(copy, metas, rows, specs, fps=30.0, end=end, cut="fitness"))
     assert sorted(retry_gate(copy, workers=1)(sorted(metas))) == \
         [n for n in failing if n not in rescued]
     assert (copy / "judged.json").is_file()
