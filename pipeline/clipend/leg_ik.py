@@ -170,9 +170,10 @@ class LegSolver:
         (m) and, with ``forward``, the foot's heading error about Z (rad, x YAW_WEIGHT m)."""
         d = self.data
         ankle = d.xpos[leg.foot]
-        axes = [d.xaxis[j] for j in leg.hip_jnt]
-        jac = np.stack([np.cross(a, ankle - d.xanchor[j]) for a, j in zip(axes, leg.hip_jnt)],
-                       axis=1)  # (3, 3): d ankle / d hip angle
+        axes = d.xaxis[list(leg.hip_jnt)]  # (3, 3): one hip axis per row
+        # (3, 3) d ankle / d hip angle, one column per hip hinge; C order, so the solve's
+        # products sum in the order they always did (the same bits)
+        jac = np.ascontiguousarray(cross_rows(axes, ankle - d.xanchor[list(leg.hip_jnt)]).T)
         res = target - ankle
         if forward is None:
             return res, jac
@@ -182,8 +183,8 @@ class LegSolver:
             return res, jac  # a foot pointing straight up or down has no heading
         yaw_err = np.arctan2(forward[1], forward[0]) - np.arctan2(f[1], f[0])
         yaw_err = (yaw_err + np.pi) % (2 * np.pi) - np.pi
-        df = [np.cross(a, f) for a in axes]  # d f / d hip angle
-        dyaw = np.array([(f[0] * v[1] - f[1] * v[0]) / norm for v in df])
+        df = cross_rows(axes, f[None])  # (3, 3): d f / d hip angle, one per row
+        dyaw = (f[0] * df[:, 1] - f[1] * df[:, 0]) / norm
         return (np.append(res, YAW_WEIGHT * yaw_err),
                 np.vstack([jac, YAW_WEIGHT * dyaw[None]]))
 
@@ -225,6 +226,15 @@ class LegSolver:
                 z = centre[2] - m.geom_rbound[g]
             low = min(low, float(z))
         return low
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of a (n, 3) and b (n, 3) or (1, 3), with the same products and
+    differences as ``np.cross`` (so the same bits), without its axis handling: on the leg IK's
+    3-vectors that handling was 70 % of a clip's end treatment."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+                     a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
