@@ -182,16 +182,22 @@ def via_motion(problem, frames: np.ndarray, parts, place, *, end: str) -> object
 
 
 def build_via(run_dir: Path, name: str, problem, state: str, legs: tuple[Leg, Leg], *,
-              fps: float, end: str, cut: str, specs: dict | None = None) -> ViaClip:
+              fps: float, end: str, cut: str, specs: dict | None = None,
+              cache: dict | None = None) -> ViaClip:
     """The composite of ``legs`` for ``problem``'s transition ``name`` through ``state``: each
-    leg's exported clip rebuilt as exported (``choice.rebuild_run``), joined and measured."""
+    leg's exported clip rebuilt as exported (``choice.rebuild_run``; ``cache``: leg
+    transition -> its rebuilt ``CutChoice``, filled and reused), joined and measured."""
     from pipeline.clipend.join import smooth_seam
     from pipeline.clips import Clip
     from pipeline.export.choice import rebuild_run
     from pipeline.export.preview import clamp_to_limits
 
-    built = [rebuild_run(run_dir, g.transition, g.row, specs or {}, fps=fps, end=end, cut=cut,
-                         again=g.cut)[-1] for g in legs]
+    cache = {} if cache is None else cache
+    for g in legs:
+        if g.transition not in cache:
+            cache[g.transition] = rebuild_run(run_dir, g.transition, g.row, specs or {},
+                                              fps=fps, end=end, cut=cut, again=g.cut)[-1]
+    built = [cache[g.transition] for g in legs]
     frames, place = compose(built[0].clip.qpos, built[1].clip.qpos)
     frames = smooth_seam(problem.rig.base_model(), frames, built[0].clip.n_frames - 1, fps=fps)
     clip, clamped = clamp_to_limits(Clip(name, problem.rig.name, fps, frames, "simulation",
@@ -227,7 +233,7 @@ def choose_via(run_dir: Path, metas: dict[str, dict], rows: dict[str, list[dict]
     for n in sorted(metas):
         if metas[n].get("verdict") == PHYSICS_BETTER and metas[n].get("shipped") == "physics":
             by_pair.setdefault(pair[n], n)
-    chosen = {}
+    chosen, cache = {}, {}  # the legs' clips, rebuilt once for every composite they are in
     for name in sorted(metas):
         meta = metas[name]
         if meta.get("verdict") == PHYSICS_BETTER or meta.get("status", "ok") != "ok":
@@ -244,7 +250,7 @@ def choose_via(run_dir: Path, metas: dict[str, dict], rows: dict[str, list[dict]
             if None in legs:
                 continue
             via = build_via(run_dir, name, problem, s, legs, fps=fps, end=end, cut=cut,
-                            specs=specs)
+                            specs=specs, cache=cache)
             if via.motion.verdict == PHYSICS_BETTER and (
                     best is None or via.clip.n_frames < best.clip.n_frames):
                 best = via

@@ -12,6 +12,7 @@ gate judges the finished runs, and a resume, which finds them finished, decides 
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Callable, Iterable
 
 from pipeline.jobs import Chain
@@ -44,6 +45,7 @@ def run_in_phases(chains: list[Chain], run: Callable[[list[Chain]], object],
         return summary
     for k, level in enumerate(levels(chains), 1):
         names = list(dict.fromkeys(c.runs[0].transition for c in level))
+        t0 = time.perf_counter()
         try:
             needed = set(gate(names))
         except KeyboardInterrupt:  # Ctrl-C while judging: an interrupted run, resumable
@@ -52,7 +54,8 @@ def run_in_phases(chains: list[Chain], run: Callable[[list[Chain]], object],
         todo = [c for c in level if c.runs[0].transition in needed]
         if notify is not None:
             notify(f"retry {k}: {len(needed)} of {len(names)} transitions do not ship physics "
-                   f"better yet; {'running ' + str(len(todo)) + ' run(s)' if todo else 'none'}")
+                   f"better yet (judged in {time.perf_counter() - t0:.0f} s); "
+                   f"{'running ' + str(len(todo)) + ' run(s)' if todo else 'none'}")
         if not todo:
             break
         summary = merge(summary, run(todo))
