@@ -198,6 +198,7 @@ def retry_gate(run_dir: str | Path, *, workers: int | None = None):
         # a transition that cannot be judged (a clip file gone ...) is not retried, nor one
         # the export will ship physics better through a still state (via.py)
         failing = [t[1] for t, (out, error) in zip(tasks, done) if error is None and out[0]]
-        return [n for n in failing if n not in _rescued(run_dir, tasks, done, key)]
+        rescued = _rescued(run_dir, tasks, done, key) if failing else set()
+        return [n for n in failing if n not in rescued]
 
     return gate
