@@ -157,7 +157,7 @@ def export_end(run_dir: str | Path) -> str:
     from pipeline.clipend.options import END_TREATMENTS
     from pipeline.defaults import END
 
-    return _export_setting(run_dir, "end", END, END_TREATMENTS)
+    return export_setting(run_dir, "end", END, END_TREATMENTS)
 
 
 def export_cut(run_dir: str | Path) -> str:
@@ -166,10 +166,10 @@ def export_cut(run_dir: str | Path) -> str:
     from pipeline.clipend.options import CUTS
     from pipeline.defaults import CUT
 
-    return _export_setting(run_dir, "cut", CUT, CUTS)
+    return export_setting(run_dir, "cut", CUT, CUTS)
 
 
-def _export_setting(run_dir: str | Path, key: str, default: str, valid) -> str:
+def export_setting(run_dir: str | Path, key: str, default: str, valid) -> str:
     """``[export] key`` of the run directory's resolved manifest, read without loading any
     clip; ``default`` when it is missing or not one of ``valid``."""
     import tomllib

@@ -80,11 +80,9 @@ def compose(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, object]:
 def via_enabled(run_dir: Path) -> bool:
     """Whether the run directory's resolved manifest lets transitions ship through a still
     state (``[export] via``, default true; true when it cannot be read)."""
-    try:
-        data = tomllib.loads((Path(run_dir) / "manifest.resolved.toml").read_text())
-    except (OSError, ValueError):
-        return True
-    return (data.get("export") or {}).get("via", True) is not False
+    from pipeline.export.run import export_setting
+
+    return export_setting(run_dir, "via", True, (True, False)) is not False
 
 
 def state_roles(run_dir: Path) -> tuple[set[str], set[str]]:
