@@ -34,10 +34,12 @@ def state_clip(state, rig: str) -> Clip:
 
 
 def load_clip(ref: str, *, rig: str = "humanoid30", base_dir: str | Path | None = None,
-              bone_map: dict[str, str] | None = None) -> Clip:
+              bone_map: dict[str, str] | None = None, limits: bool = True) -> Clip:
     """Load (cached per process and file modification time) the clip ``ref`` names; a clip
-    the driver shipped with the run (``pipeline.shipped``) is taken from there."""
-    shipped = lookup(*clip_key(ref, rig, bone_map))
+    the driver shipped with the run (``pipeline.shipped``) is taken from there. ``limits``:
+    a file's hinge angles clamped to the rig's limits (the physics' clip); False keeps the
+    file's angles beyond them (a kinematic import; built-in clips are within the limits)."""
+    shipped = lookup(*clip_key(ref, rig, bone_map)) if limits else None
     if shipped is not None and base_dir is None:
         return shipped
     path_part, _, anim = str(ref).partition("#")
@@ -56,13 +58,14 @@ def load_clip(ref: str, *, rig: str = "humanoid30", base_dir: str | Path | None 
         raise ClipError("clip file not found", source=str(path), field="clip")
     check_file_size(path)
     key = (str(path.resolve()), anim, rig, tuple(sorted((bone_map or {}).items())),
-           path.stat().st_mtime_ns)
+           path.stat().st_mtime_ns, limits)
     if key not in _CACHE:
-        _CACHE[key] = _load_uncached(path, suffix or ".toml", anim, rig, bone_map)
+        _CACHE[key] = _load_uncached(path, suffix or ".toml", anim, rig, bone_map, limits)
     return _CACHE[key]
 
 
-def _load_uncached(path: Path, suffix: str, anim: str, rig: str, bone_map) -> Clip:
+def _load_uncached(path: Path, suffix: str, anim: str, rig: str, bone_map, limits: bool
+                   ) -> Clip:
     if suffix == ".toml":
         from pipeline.clips.authored import load_authored_clip
 
@@ -74,10 +77,11 @@ def _load_uncached(path: Path, suffix: str, anim: str, rig: str, bone_map) -> Cl
     if suffix == ".bvh":
         from pipeline.clips.bvh import load_bvh_clip
 
-        return load_bvh_clip(path, rig=rig, bone_map=bone_map)
+        return load_bvh_clip(path, rig=rig, bone_map=bone_map, limits=limits)
     if suffix in (".glb", ".gltf"):
         from pipeline.clips.gltf import load_gltf_clip
 
-        return load_gltf_clip(path, animation=anim or None, rig=rig, bone_map=bone_map)
+        return load_gltf_clip(path, animation=anim or None, rig=rig, bone_map=bone_map,
+                              limits=limits)
     raise ClipError(f"unknown clip file type {suffix!r}; expected .toml, .bvh, .glb or .gltf",
                     source=str(path), field="clip")

@@ -292,14 +292,16 @@ def _local(j: BvhJoint, frames: np.ndarray) -> tuple[Rotation, np.ndarray]:
 
 def load_bvh_clip(path: str | Path, *, rig: str = "humanoid30",
                   bone_map: dict[str, str] | None = None, scale: float | None = None,
-                  ground: bool = True) -> Clip:
+                  ground: bool = True, limits: bool = True) -> Clip:
     """Read a BVH file and retarget it onto ``rig`` (see ``pipeline.clips.retarget``).
 
     scale: metres per file unit (None: guessed from the hip height; it only matters when the
     legs are not mapped, since the root is otherwise scaled to the rig's leg length).
+    limits: clamped to the rig's joint limits (False: the file's angles beyond them).
     """
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         raise ClipError(f"scale must be > 0 metres per unit, got {scale}", source=str(path),
                         field="scale")
     motion = bvh_motion(read_bvh(path), scale=scale)
-    return retarget(motion, rig=rig, bone_map=bone_map, name=Path(path).stem, ground=ground)
+    return retarget(motion, rig=rig, bone_map=bone_map, name=Path(path).stem, ground=ground,
+                    limits=limits)

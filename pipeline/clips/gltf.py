@@ -379,8 +379,10 @@ def _unique(names: list[str]) -> list[str]:
 
 
 def load_gltf_clip(path: str | Path, *, animation: str | None = None, rig: str = "humanoid30",
-                   bone_map: dict[str, str] | None = None, ground: bool = True) -> Clip:
-    """One animation of a .glb/.gltf file (None: the first) retargeted onto ``rig``."""
+                   bone_map: dict[str, str] | None = None, ground: bool = True,
+                   limits: bool = True) -> Clip:
+    """One animation of a .glb/.gltf file (None: the first) retargeted onto ``rig``
+    (``limits``: clamped to the rig's joint limits, ``pipeline.clips.retarget.retarget``)."""
     motion = gltf_motion(read_gltf(path), animation)
     return retarget(motion, rig=rig, bone_map=bone_map, name=motion.info["animation"],
-                    ground=ground)
+                    ground=ground, limits=limits)

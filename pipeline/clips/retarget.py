@@ -278,11 +278,15 @@ def guess_unit(hip_height: float) -> tuple[float, str]:
 # ---------------------------------------------------------------------------- retarget
 
 def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, str] | None = None,
-             name: str = "", ground: bool = True) -> Clip:
+             name: str = "", ground: bool = True, limits: bool = True) -> Clip:
     """The file's motion as a Clip on ``rig`` (see the module docstring for the method).
 
     bone_map: file bone -> rig bone, over the built-in maps. ground: lift/lower the clip so
-    its lowest foot point touches z = 0 (skipped for this project's own exports).
+    its lowest foot point touches z = 0 (skipped for this project's own exports). limits:
+    clamp the hinge angles to the rig's limits (the physics' poses: what the simulation and
+    its goals use); False keeps the file's angles beyond them (a kinematic import: the root,
+    its scale and the ground shift stay the clamped clip's, so the two differ only in the
+    hinges the clamp moved and the bones below them).
     """
     sk = rig_skeleton(rig)
     legs = tuple(b.name for b in sk.rig.bones if b.group == "legs")
@@ -293,9 +297,12 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
     scale = leg_scale(m, idx, sk)
     same = same_skeleton(m, idx, sk, axes, scale)
     m, dropped = (m, False) if same else drop_lead_in(m)
-    qpos, hips, clamped = solve_tree(m, idx, sk, axes, rest_alignment(m, idx, sk, axes))
+    align = rest_alignment(m, idx, sk, axes)
+    qpos, hips, clamped = solve_tree(m, idx, sk, axes, align)
     scale, unit, unit_note = _root(m, idx, sk, axes, hips, qpos, scale)
     shift, lift = _ground(sk.rig, qpos, m.fps) if ground and not same else (0.0, [])
+    if not limits and clamped:
+        qpos[:, 7:] = solve_tree(m, idx, sk, axes, align, limits=False)[0][:, 7:]
     report = _report(mapping, clamped, scale, unit, unit_note, shift, same, m)
     report["ground_lift"] = {"fps": m.fps, "frames": lift}
     notes = {"retarget": {**report, "dropped_first_frame": dropped},
@@ -306,9 +313,10 @@ def retarget(m: SourceMotion, *, rig: str = "humanoid30", bone_map: dict[str, st
 
 
 def solve_tree(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rotation,
-               align: list[Rotation]) -> tuple[np.ndarray, Rotation, dict]:
+               align: list[Rotation], *, limits: bool = True) -> tuple[np.ndarray, Rotation, dict]:
     """qpos (F, 7 + J) with the root rotation and clamped hinge angles filled (root position
-    left 0), the root's world rotations (F,), and the clamp report (joint -> max_deg, frames)."""
+    left 0), the root's world rotations (F,), and the clamp report (joint -> max_deg, frames).
+    With ``limits=False`` the angles are not clamped (the report still says what would be)."""
     qpos = np.zeros((m.n_frames, 7 + sk.rig.n_joints))
     root = _target(m, idx, sk.names[0], axes, align[0])
     world = [root if root is not None else Rotation.identity(m.n_frames)]
@@ -320,6 +328,7 @@ def solve_tree(m: SourceMotion, idx: dict[str, int], sk: RigSkeleton, axes: Rota
             raw = solve_hinges(world[sk.parent[b]].inv() * target, sk.axes[b], sk.ranges[b])
             angles = np.clip(raw, sk.ranges[b][:, 0], sk.ranges[b][:, 1])
             _report_clamp(clamped, sk, b, raw, angles)
+            angles = angles if limits else raw
         qpos[:, sk.qidx[b]] = angles
         world.append(world[sk.parent[b]] * hinge_rotation(sk.axes[b], angles))
     qpos[:, 3:7] = world[0].as_quat(scalar_first=True)

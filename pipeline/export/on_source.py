@@ -26,7 +26,7 @@ from pipeline.clips.grounding import ground_offset
 from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS, character_file, split_ref
 from pipeline.export.file_skeleton import LocalPose
 from pipeline.export.source_skeleton import (
-    SourceFrame, StatePose, smooth_weight, source_frame, source_pose,
+    SourceFrame, StatePose, rig_angles, smooth_weight, source_frame, source_pose,
 )
 
 
@@ -52,12 +52,15 @@ def _file_offset(clip) -> float:
 
 
 def state_pose(frame: SourceFrame, state, rig: str, times: np.ndarray) -> StatePose:
-    """The state's file animation and its rig clip at clip ``times`` (s, clamped to it)."""
+    """The state's file animation and its rig clip at clip ``times`` (s, clamped to it), with
+    the rig angles of the file's own pose beyond the clip's (``rig_angles``)."""
     clip = _state_clip(state, rig)
     t = np.clip(times, 0.0, clip.duration)
     qpos = np.array([clip.sample(float(x)) for x in t])
     local = frame.skel.local_pose(split_ref(state.clip)[1], t + _file_offset(clip))
-    return StatePose(local, qpos, ground_offset(clip, t))
+    beyond = np.zeros_like(qpos)
+    beyond[:, 7:] = rig_angles(frame, local) - qpos[:, 7:]
+    return StatePose(local, qpos, ground_offset(clip, t), beyond)
 
 
 def _frame_of(state, rig: str) -> SourceFrame:

@@ -62,12 +62,16 @@ class SourceFrame:
 
 @dataclass(frozen=True, eq=False)
 class StatePose:
-    """A state clip at per-frame times: the file's local pose and the rig clip's qpos there,
-    and the import's height change there (rig metres, (T,): ``grounding.ground_offset``)."""
+    """A state clip at per-frame times: the file's local pose and the rig clip's qpos there
+    (T, 7 + J), the import's height change there (rig metres, (T,):
+    ``grounding.ground_offset``), and ``beyond`` (T, 7 + J): the rig angles of the file's
+    own pose there (``rig_angles``: past the rig's limits, and not interpolated between the
+    clip's frames) less the clip's (rad; root columns 0)."""
 
     local: LocalPose
     qpos: np.ndarray
     shift: np.ndarray
+    beyond: np.ndarray
 
 
 def _descends(parents, j: int, ancestor: int) -> bool:
@@ -116,6 +120,30 @@ def _source_frame(path: str, _mtime_ns: int, animation: str | None, rig: str,
                        tuple(align), float(leg_scale(motion, idx, sk)),
                        tuple(idx[b] for b in ("LeftUpperLeg", "RightUpperLeg")), detached,
                        Rotation.from_quat(motion.rest_rot), motion.rest_pos.copy())
+
+
+def rig_angles(frame: SourceFrame, local: LocalPose) -> np.ndarray:
+    """(T, J) the rig's hinge angles for the file poses ``local`` (T frames), solved as the
+    importer solves them (``retarget.solve_tree``) but without the rig's limits and at these
+    very times: the rig pose the file's own pose maps to, where a clip sampled between its
+    frames interpolates angles."""
+    from pipeline.clips.retarget import SourceMotion, solve_tree
+
+    skel = frame.skel
+    world = skel.world(local)
+    T, N = world.shape[:2]
+    rot = rotation_of(world).as_quat().reshape(T, N, 4)
+    motion = SourceMotion(skel.names, skel.parents, frame.rest_pos,
+                          frame.rest_rot.as_quat(), world[..., :3, 3], rot, 1.0, skel.path,
+                          skel.fmt)
+    return solve_tree(motion, frame.idx, rig_skeleton(frame.rig), frame.axes,
+                      list(frame.align), limits=False)[0][:, 7:]
+
+
+def carried_beyond(src: StatePose, tgt: StatePose, w: np.ndarray) -> np.ndarray:
+    """(T, 7 + J) the source's angles past the rig's limits blended into the target's by
+    ``w`` (T,): what a transition on the source skeleton adds to the rig's hinge angles."""
+    return (1.0 - w)[:, None] * src.beyond + w[:, None] * tgt.beyond
 
 
 def smooth_weight(n: int) -> np.ndarray:
@@ -223,9 +251,13 @@ def reconstruct(frame: SourceFrame, qpos: np.ndarray, fill: LocalPose, shift: np
 
 
 def residuals(frame: SourceFrame, state: StatePose) -> tuple[dict, dict]:
-    """Per mapped joint, the rotation the rig cannot carry (base^-1 x the file's local), and
-    per placed joint (hips, detached) the translation left over, at the state's frames."""
-    pose, build = reconstruct(frame, state.qpos, state.local, state.shift, offsets="fill")
+    """Per mapped joint, the rotation the rig's hinges cannot carry (base^-1 x the file's
+    local: a knee's swing off its hinge, a joint the rig lacks between two mapped ones), and
+    per placed joint (hips, detached) the translation left over, at the state's frames. The
+    rig pose is the state's with its angles past the limits (``beyond``), so what the limits
+    clamp is carried in the rig's own angles (``source_pose``), not here."""
+    pose, build = reconstruct(frame, state.qpos + state.beyond, state.local, state.shift,
+                              offsets="fill")
     rot = {j: base.inv() * Rotation.from_quat(state.local.rot[:, j])
            for j, base in build.base.items()}
     placed = [frame.idx["Hips"], *frame.detached]
@@ -235,8 +267,13 @@ def residuals(frame: SourceFrame, state: StatePose) -> tuple[dict, dict]:
 
 def source_pose(frame: SourceFrame, qpos: np.ndarray, src: StatePose, tgt: StatePose,
                 w: np.ndarray) -> LocalPose:
-    """The file's local pose (T frames) for the rig frames ``qpos``: the source state's pose
-    blended into the target's by ``w`` (T,) where the rig does not reach, the rig elsewhere."""
+    """The file's local pose (T frames) for the rig frames ``qpos`` (T, 7 + J): the source
+    state's pose blended into the target's by ``w`` (T,) where the rig does not reach, the rig
+    elsewhere. The states' angles past the rig's limits are blended the same way and added to
+    ``qpos``'s (the rig frames start and end on the clamped state poses), so the first and
+    last frames are the file's own poses, and an import without the limits
+    (``load_clip(..., limits=False)``) reads back ``qpos`` plus that blend."""
+    qpos = qpos + carried_beyond(src, tgt, w)
     rot_s, pos_s = residuals(frame, src)
     rot_t, pos_t = residuals(frame, tgt)
     offsets = {}

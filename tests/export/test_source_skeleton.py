@@ -71,11 +71,12 @@ def _run(tmp_path_factory, build_run_dir, name: str, states: str):
     return build_run_dir(root / "m.toml", root / "run")
 
 
-def _exported_twice(run, name: str, fmt: str):
-    """The transition exported on the rig (read back), then on the source (the manifest's)."""
+def _exported_twice(run, names: list[str], fmt: str):
+    """The transitions exported on the rig (read back, by name), then on the source (the
+    manifest's)."""
     load = load_gltf_clip if fmt == "glb" else load_bvh_clip
     export_run(run, skeleton="rig")
-    on_rig = load(run / "clips" / name / f"transition.{fmt}")
+    on_rig = {name: load(run / "clips" / name / f"transition.{fmt}") for name in names}
     summary = export_run(run)
     return on_rig, summary
 
@@ -83,7 +84,7 @@ def _exported_twice(run, name: str, fmt: str):
 @pytest.fixture(scope="module")
 def robot_run(tmp_path_factory, build_run_dir):
     run = _run(tmp_path_factory, build_run_dir, "robot", ROBOT_STATES)
-    on_rig, summary = _exported_twice(run, "idle-sit", "glb")
+    on_rig, summary = _exported_twice(run, ["idle-sit", "idle-run"], "glb")
     assert [e.transition for e in summary.exported] == ["idle-sit", "idle-run"], summary.skipped
     return run, on_rig
 
@@ -91,9 +92,9 @@ def robot_run(tmp_path_factory, build_run_dir):
 @pytest.fixture(scope="module")
 def cmu_run(tmp_path_factory, build_run_dir):
     run = _run(tmp_path_factory, build_run_dir, "cmu", CMU_STATES)
-    on_rig, summary = _exported_twice(run, "a-b", "bvh")
+    on_rig, summary = _exported_twice(run, ["a-b"], "bvh")
     assert [e.transition for e in summary.exported] == ["a-b"], summary.skipped
-    return run, on_rig
+    return run, on_rig["a-b"]
 
 
 def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -102,29 +103,81 @@ def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             ).magnitude().reshape(a.shape[:-1])
 
 
-def _clamped_bones(run, names) -> dict[str, float]:
-    """Rig bones whose hinges the states' clips push past the rig's limits, each with the
-    largest excess (rad) the import clamped away: the export carries the excess back (so the
-    file's own pose is met at the seams), and a re-import clamps it away again only where the
-    simulated bone is still at its limit, so the round trip differs there by at most it."""
+def _beyond(ref: str, times: np.ndarray) -> np.ndarray:
+    """(T, J) what the rig angles of a state file's own pose at clip ``times`` (solved by the
+    importer's steps without the rig's limits: ``rig_angles``) add to its clip's there."""
+    from pipeline.clips import load_clip
+    from pipeline.export.source_skeleton import rig_angles, source_frame
+
+    path, _, anim = ref.partition("#")
+    kept = load_clip(ref)
+    offset = 1 / kept.notes["source"]["fps"] if kept.notes["retarget"]["dropped_first_frame"] \
+        else 0.0
+    frame = source_frame(path, anim or None, kept.rig)
+    t = np.clip(times, 0.0, kept.duration)
+    angles = rig_angles(frame, frame.skel.local_pose(anim or None, t + offset))
+    return angles - np.array([kept.sample(float(x))[7:] for x in t])
+
+
+@pytest.mark.parametrize("ref,atol", [(f"{ROBOT}#Running", 1e-12), (str(CMU), 2e-4)])
+def test_rig_angles_are_the_import_without_limits(ref, atol):
+    """At the file's own frames, ``rig_angles`` is the import without the rig's limits (the
+    BVH's Euler channels, read twice, agree to 2e-4 rad), which differs from the import with
+    them on the joints the limits clamp."""
     from pipeline.clips import load_clip
 
-    bones: dict[str, float] = {}
-    for ref in names:
-        for joint, c in load_clip(ref).notes["retarget"]["clamped"].items():
-            bone = joint.rsplit("_", 1)[0]
-            bones[bone] = max(bones.get(bone, 0.0), np.radians(c["max_deg"]))
-    return bones
+    kept, free = load_clip(ref), load_clip(ref, limits=False)
+    assert np.abs(free.qpos - kept.qpos)[:, :7].max() == 0.0
+    np.testing.assert_allclose(kept.qpos[:, 7:] + _beyond(ref, kept.times), free.qpos[:, 7:],
+                               atol=atol)
+    from pipeline.clips.retarget import rig_skeleton
+
+    moved = np.abs(free.qpos - kept.qpos).max(axis=0)[7:] > 1e-9
+    joints = rig_skeleton(kept.rig).rig.joint_names
+    assert set(kept.notes["retarget"]["clamped"]) <= {j for j, m in zip(joints, moved) if m}
 
 
-def _carried(sk, b: int, bones: dict[str, float]) -> float:
-    """The excess (rad) rig bone b may carry: its own clamp's, or that of the clamped bone it
-    hangs below (its local angles then make up for its parent's carried excess); 0 if none."""
-    while b >= 0:
-        if sk.names[b] in bones:
-            return bones[sk.names[b]]
-        b = sk.parent[b]
-    return 0.0
+def _round_trip(run, name: str, on_rig, load) -> tuple[float, float]:
+    """Import -> export on the source skeleton -> import again, on every mapped joint:
+
+    - without the rig's limits, the file reads back as the rig transition plus what the rig
+      angles of the states' own poses add to their clips' (past the limits; between the clip
+      frames): the source's, running on from the leave time, blended into the target's,
+      running up to the enter time, by the clip's quintic smoothstep. That is what the export
+      carries so that its first and last frames are the files' own poses;
+    - with them (the default import: the physics' pose), it reads back as the rig transition
+      on every bone that neither it nor a bone above it carries past a limit.
+
+    Returns the two largest errors (rad)."""
+    from pipeline.clips.retarget import rig_skeleton
+
+    meta = json.loads((run / "clips" / name / "transition.json").read_text())
+    path = run / "clips" / name / f"transition.{'glb' if load is load_gltf_clip else 'bvh'}"
+    free, kept = load(path, limits=False), load(path)
+    T, fps = on_rig.n_frames, on_rig.fps
+    k = np.arange(T) / fps
+    u = k / k[-1]
+    w = (u ** 3 * (10 - 15 * u + 6 * u * u))[:, None]
+    src, tgt = meta["source"], meta["target"]
+    carried = ((1 - w) * _beyond(src["clip"], src["leave_time"] + k)
+               + w * _beyond(tgt["clip"], tgt["enter_time"] - k[-1] + k))
+    sk = rig_skeleton(on_rig.rig)
+    moved = np.abs(carried).max(axis=0) > 1e-9
+    err_free = err_kept = 0.0
+    for b, bone in enumerate(sk.names[1:], 1):
+        cols = sk.qidx[b]
+        err = np.abs(free.qpos[:, cols] - on_rig.qpos[:, cols] - carried[:, cols - 7]).max()
+        assert err < 1e-3, (name, bone, "without the limits", err)
+        err_free = max(err_free, err)
+        above, c = [], b
+        while c > 0:
+            above += list(sk.qidx[c] - 7)
+            c = sk.parent[c]
+        if not moved[above].any():
+            err = np.abs(kept.qpos[:, cols] - on_rig.qpos[:, cols]).max()
+            assert err < 1e-3, (name, bone, "with the limits", err)
+            err_kept = max(err_kept, err)
+    return err_free, err_kept
 
 
 def test_round_trip_on_the_robot(robot_run):
@@ -133,14 +186,16 @@ def test_round_trip_on_the_robot(robot_run):
     from pipeline.clips.bonemaps import ROBOT_EXPRESSIVE
 
     assert back.notes["retarget"]["mapped"] == {r: f for f, r in ROBOT_EXPRESSIVE.items()}
-    from pipeline.clips.retarget import rig_skeleton
+    # Idle and Sitting twist the right hand 6.6 degrees past the rig's limit
+    assert set(back.notes["retarget"]["clamped"]) <= {"RightHand_twist"}
+    _round_trip(run, "idle-sit", on_rig["idle-sit"], load_gltf_clip)
 
-    sk = rig_skeleton(back.rig)
-    clamped = _clamped_bones(run, [f"{ROBOT}#Idle", f"{ROBOT}#Sitting"])
-    assert set(clamped) == {"RightHand"}, clamped
-    for b, name in enumerate(sk.names[1:], 1):
-        err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
-        assert err < _carried(sk, b, clamped) + 1e-3, (name, err)
+
+def test_round_trip_into_the_robots_run(robot_run):
+    """Running at 0.3 s swings the right thigh and arms tens of degrees past the rig's limits."""
+    run, on_rig = robot_run
+    assert np.degrees(np.abs(_beyond(f"{ROBOT}#Running", np.array([0.3]))).max()) > 5
+    _round_trip(run, "idle-run", on_rig["idle-run"], load_gltf_clip)
 
 
 def test_robot_seams_are_the_files_own_poses(robot_run):
@@ -191,15 +246,8 @@ def test_cmu_transition_is_bvh_on_the_cmu_hierarchy(cmu_run):
     mine, theirs = read_bvh(path), read_bvh(CMU)
     assert [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in mine.joints] == \
         [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in theirs.joints]
-    back = load_bvh_clip(path)
-    clamped = _clamped_bones(run, [str(CMU)])
-    from pipeline.clips.retarget import rig_skeleton
-
-    sk = rig_skeleton(back.rig)
-    assert set(clamped) == {"LeftUpperArm", "RightUpperArm"}, clamped
-    for b, name in enumerate(sk.names[1:], 1):
-        err = np.abs(back.qpos[:, sk.qidx[b]] - on_rig.qpos[:, sk.qidx[b]]).max()
-        assert err < _carried(sk, b, clamped) + 1e-3, (name, err)
+    free, kept = _round_trip(run, "a-b", on_rig, load_bvh_clip)
+    assert free < 1e-3 and kept < 1e-3
 
 
 def test_cmu_transition_reads_in_bvhio(cmu_run):
