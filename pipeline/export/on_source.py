@@ -44,7 +44,7 @@ def _state_clip(state, rig: str):
     return load_clip(state.clip, rig=rig, bone_map=dict(state.bone_map) or None)
 
 
-def _file_offset(clip) -> float:
+def file_offset(clip) -> float:
     """File time minus clip time: a BVH's dropped lead-in frame (docs/clips.md)."""
     if clip.notes.get("retarget", {}).get("dropped_first_frame"):
         return 1.0 / clip.notes["source"]["fps"]
@@ -57,13 +57,14 @@ def state_pose(frame: SourceFrame, state, rig: str, times: np.ndarray) -> StateP
     clip = _state_clip(state, rig)
     t = np.clip(times, 0.0, clip.duration)
     qpos = np.array([clip.sample(float(x)) for x in t])
-    local = frame.skel.local_pose(split_ref(state.clip)[1], t + _file_offset(clip))
+    local = frame.skel.local_pose(split_ref(state.clip)[1], t + file_offset(clip))
     beyond = np.zeros_like(qpos)
     beyond[:, 7:] = rig_angles(frame, local) - qpos[:, 7:]
     return StatePose(local, qpos, ground_offset(clip, t), beyond)
 
 
-def _frame_of(state, rig: str) -> SourceFrame:
+def state_frame(state, rig: str) -> SourceFrame:
+    """The relation of the state's character file to ``rig`` (``source_frame``)."""
     path, anim = split_ref(state.clip)
     return source_frame(path, anim, rig, tuple(state.bone_map))
 
@@ -101,7 +102,7 @@ def source_encoder(spec, clip, preview, segments: dict[str, float], *, names=("s
                    ) -> SourceEncoder:
     """The poses of ``clip`` (the transition) and ``preview`` on the states' character."""
     character_file([(names[0], spec.source.clip), (names[1], spec.target.clip)])
-    frame = _frame_of(spec.source, clip.rig)
+    frame = state_frame(spec.source, clip.rig)
     fps, T, D = clip.fps, clip.n_frames, clip.duration
     k = np.arange(T) / fps
     w = smooth_weight(T)
@@ -130,13 +131,13 @@ def library_base(states, rig: str, fps: float) -> tuple[dict, bytes, list, list]
     from pipeline.errors import PipelineError
     from pipeline.export.source_files import character_document
 
-    frame = _frame_of(states[0], rig)
+    frame = state_frame(states[0], rig)
     clips, done, missing = [], [], []
     for st in states:
         try:
             clip = _state_clip(st, rig)
             n = int(np.floor(clip.duration * fps + 1e-9)) + 1
-            times = np.minimum(np.arange(n) / fps, clip.duration) + _file_offset(clip)
+            times = np.minimum(np.arange(n) / fps, clip.duration) + file_offset(clip)
             clips.append((f"state:{st.name}",
                           frame.skel.local_pose(split_ref(st.clip)[1], times)))
             done.append((st, (n - 1) / fps))

@@ -1,8 +1,9 @@
 """``[export] skeleton = "source"``: transitions written on the character's own skeleton.
 
-Real runs (12 samples, in this process) of RobotExpressive's own states (Idle, Sitting,
-Running, Walking; the transitions Idle -> Sitting and Idle -> Running) and of the CMU walk (0.5 s -> 2.0 s), exported on the rig and on the source;
-the files are read back with this project's importers, the Khronos validator, three.js and
+Real runs (12 samples, in this process) of RobotExpressive's own states (Idle, Sitting on its
+seat, Running, Walking; the transitions Idle -> Sitting, Idle -> Running and Sitting -> Idle)
+and of the CMU walk (0.5 s -> 2.0 s), exported on the rig and on the source; the files are
+read back with this project's importers, the Khronos validator, three.js and
 ``bvhio``."""
 
 from __future__ import annotations
@@ -11,13 +12,13 @@ import json
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from pipeline.clips.bvh import load_bvh_clip, read_bvh
 from pipeline.clips.gltf import load_gltf_clip
 from pipeline.errors import ManifestError
 from pipeline.export import export_run
 from pipeline.export.file_skeleton import file_skeleton
+from pipeline.export.source_check import angles
 
 from .conftest import DATA
 
@@ -39,6 +40,10 @@ clip = "{ROBOT}#Idle"
 at = 1.0
 [states.sit]
 clip = "{ROBOT}#Sitting"
+at = 0.4
+[[states.sit.boxes]]  # the seat the file does not carry (manifests/robot-graph.toml)
+pos = [-0.35, -0.004, 0.255]
+size = [0.2, 0.2, 0.255]
 [states.run]
 clip = "{ROBOT}#Running"
 at = 0.3
@@ -51,6 +56,9 @@ to = "sit"
 [[transitions]]
 from = "idle"
 to = "run"
+[[transitions]]
+from = "sit"
+to = "idle"
 """
 CMU_STATES = f"""
 [states.a]
@@ -84,8 +92,9 @@ def _exported_twice(run, names: list[str], fmt: str):
 @pytest.fixture(scope="module")
 def robot_run(tmp_path_factory, build_run_dir):
     run = _run(tmp_path_factory, build_run_dir, "robot", ROBOT_STATES)
-    on_rig, summary = _exported_twice(run, ["idle-sit", "idle-run"], "glb")
-    assert [e.transition for e in summary.exported] == ["idle-sit", "idle-run"], summary.skipped
+    on_rig, summary = _exported_twice(run, ["idle-sit", "idle-run", "sit-idle"], "glb")
+    assert sorted(e.transition for e in summary.exported) == ["idle-run", "idle-sit", "sit-idle"], \
+        summary.skipped
     return run, on_rig
 
 
@@ -95,12 +104,6 @@ def cmu_run(tmp_path_factory, build_run_dir):
     on_rig, summary = _exported_twice(run, ["a-b"], "bvh")
     assert [e.transition for e in summary.exported] == ["a-b"], summary.skipped
     return run, on_rig["a-b"]
-
-
-def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per row, the angle (rad) between quaternions (..., 4)."""
-    return (Rotation.from_quat(a.reshape(-1, 4)).inv() * Rotation.from_quat(b.reshape(-1, 4))
-            ).magnitude().reshape(a.shape[:-1])
 
 
 def _beyond(ref: str, times: np.ndarray) -> np.ndarray:
@@ -137,47 +140,16 @@ def test_rig_angles_are_the_import_without_limits(ref, atol):
     assert set(kept.notes["retarget"]["clamped"]) <= {j for j, m in zip(joints, moved) if m}
 
 
-def _round_trip(run, name: str, on_rig, load) -> tuple[float, float]:
-    """Import -> export on the source skeleton -> import again, on every mapped joint:
+def _round_trip(run, name: str, on_rig, clamped: set[str]) -> None:
+    """Import -> export on the source skeleton -> import again (``source_check.round_trip``):
+    within 1e-3 rad of the rig clip plus what the export carries in the rig's angles on every
+    mapped joint without the rig's limits, and with them on every bone the file keeps within
+    the limits (``clamped``: the others)."""
+    from pipeline.export.source_check import round_trip
 
-    - without the rig's limits, the file reads back as the rig transition plus what the rig
-      angles of the states' own poses add to their clips' (past the limits; between the clip
-      frames): the source's, running on from the leave time, blended into the target's,
-      running up to the enter time, by the clip's quintic smoothstep. That is what the export
-      carries so that its first and last frames are the files' own poses;
-    - with them (the default import: the physics' pose), it reads back as the rig transition
-      on every bone that neither it nor a bone above it carries past a limit.
-
-    Returns the two largest errors (rad)."""
-    from pipeline.clips.retarget import rig_skeleton
-
-    meta = json.loads((run / "clips" / name / "transition.json").read_text())
-    path = run / "clips" / name / f"transition.{'glb' if load is load_gltf_clip else 'bvh'}"
-    free, kept = load(path, limits=False), load(path)
-    T, fps = on_rig.n_frames, on_rig.fps
-    k = np.arange(T) / fps
-    u = k / k[-1]
-    w = (u ** 3 * (10 - 15 * u + 6 * u * u))[:, None]
-    src, tgt = meta["source"], meta["target"]
-    carried = ((1 - w) * _beyond(src["clip"], src["leave_time"] + k)
-               + w * _beyond(tgt["clip"], tgt["enter_time"] - k[-1] + k))
-    sk = rig_skeleton(on_rig.rig)
-    moved = np.abs(carried).max(axis=0) > 1e-9
-    err_free = err_kept = 0.0
-    for b, bone in enumerate(sk.names[1:], 1):
-        cols = sk.qidx[b]
-        err = np.abs(free.qpos[:, cols] - on_rig.qpos[:, cols] - carried[:, cols - 7]).max()
-        assert err < 1e-3, (name, bone, "without the limits", err)
-        err_free = max(err_free, err)
-        above, c = [], b
-        while c > 0:
-            above += list(sk.qidx[c] - 7)
-            c = sk.parent[c]
-        if not moved[above].any():
-            err = np.abs(kept.qpos[:, cols] - on_rig.qpos[:, cols]).max()
-            assert err < 1e-3, (name, bone, "with the limits", err)
-            err_kept = max(err_kept, err)
-    return err_free, err_kept
+    back = round_trip(run, name, on_rig)
+    assert back.free < 1e-3 and back.kept < 1e-3, back
+    assert set(back.clamped) == clamped, back
 
 
 def test_round_trip_on_the_robot(robot_run):
@@ -188,18 +160,19 @@ def test_round_trip_on_the_robot(robot_run):
     assert back.notes["retarget"]["mapped"] == {r: f for f, r in ROBOT_EXPRESSIVE.items()}
     # Idle and Sitting twist the right hand 6.6 degrees past the rig's limit
     assert set(back.notes["retarget"]["clamped"]) <= {"RightHand_twist"}
-    _round_trip(run, "idle-sit", on_rig["idle-sit"], load_gltf_clip)
+    _round_trip(run, "idle-sit", on_rig["idle-sit"], {"RightHand"})
 
 
 def test_round_trip_into_the_robots_run(robot_run):
-    """Running at 0.3 s swings the right thigh and arms tens of degrees past the rig's limits."""
+    """Running at 0.3 s swings the arms past the rig's limits (17.6 degrees at most)."""
     run, on_rig = robot_run
     assert np.degrees(np.abs(_beyond(f"{ROBOT}#Running", np.array([0.3]))).max()) > 5
-    _round_trip(run, "idle-run", on_rig["idle-run"], load_gltf_clip)
+    _round_trip(run, "idle-run", on_rig["idle-run"],
+                {"LeftUpperArm", "LeftLowerArm", "LeftHand", "RightHand"})
 
 
 def test_robot_seams_are_the_files_own_poses(robot_run):
-    """Every joint, mapped or not: the first frame is Idle at 1.0 s, the last Sitting at 0 s
+    """Every joint, mapped or not: the first frame is Idle at 1.0 s, the last Sitting at 0.4 s
     (the places of the hips and of the feet, which hang from the root, aside: the simulation
     decides them), so neither seam jumps more than a crossfade (which starts and ends on those
     poses)."""
@@ -209,15 +182,33 @@ def test_robot_seams_are_the_files_own_poses(robot_run):
     robot = file_skeleton(ROBOT)
     fps = 30.0
     idle = robot.local_pose("Idle", np.array([1.0 - 1 / fps, 1.0]))
-    sit = robot.local_pose("Sitting", np.array([0.0, 1 / fps]))
-    jump_in, fade_in = _angles(pose.rot[0], idle.rot[1]), _angles(idle.rot[0], idle.rot[1])
-    jump_out, fade_out = _angles(pose.rot[-1], sit.rot[0]), _angles(sit.rot[0], sit.rot[1])
+    sit = robot.local_pose("Sitting", np.array([0.4, 0.4 + 1 / fps]))
+    jump_in, fade_in = angles(pose.rot[0], idle.rot[1]), angles(idle.rot[0], idle.rot[1])
+    jump_out, fade_out = angles(pose.rot[-1], sit.rot[0]), angles(sit.rot[0], sit.rot[1])
     assert jump_in.max() < 1e-5 and jump_out.max() < 1e-5
-    assert (_angles(idle.rot[0], pose.rot[0]).max() <= fade_in.max() + 1e-5
-            and _angles(pose.rot[-1], sit.rot[1]).max() <= fade_out.max() + 1e-5)
+    assert (angles(idle.rot[0], pose.rot[0]).max() <= fade_in.max() + 1e-5
+            and angles(pose.rot[-1], sit.rot[1]).max() <= fade_out.max() + 1e-5)
     placed = [skel.names.index(n) for n in ("Body", "FootL", "FootR")]  # hips; IK-style feet
     moved = np.abs(pose.pos[-1] - sit.pos[0]).max(axis=1)
     assert np.all(np.delete(moved, placed) < 1e-5), "only hips and feet placed by the simulation"
+
+
+@pytest.mark.parametrize("fixture,names", [("robot_run", ["idle-sit", "idle-run", "sit-idle"]),
+                                           ("cmu_run", ["a-b"])])
+def test_no_seam_jumps_more_than_the_crossfade(request, fixture, names):
+    """In each preview on the character (the source animation, the transition, the target
+    animation), the largest per-joint angle jump at either seam, over all the file's joints,
+    is the crossfade's: the animation's own one-frame turn there."""
+    from pipeline.export.source_check import seam_jumps
+
+    run = request.getfixturevalue(fixture)[0]
+    for name in names:
+        jumps = seam_jumps(run, name)
+        assert jumps.ok, (name, jumps)
+        assert jumps.seam_in == pytest.approx(jumps.crossfade_in, abs=1e-5), (name, jumps)
+        # None: the preview has no frame after Sitting at 0.4 s, the end of its animation
+        assert jumps.seam_out == pytest.approx(jumps.crossfade_out, abs=1e-5), (name, jumps)
+        assert (jumps.seam_out is None) == name.endswith("-sit"), (name, jumps)
 
 
 def test_robot_library_carries_the_robot(robot_run, validator, three_loader):
@@ -230,8 +221,8 @@ def test_robot_library_carries_the_robot(robot_run, validator, three_loader):
     (lib, single, _) = three_loader(files)
     assert lib["skinned_meshes"] == 4 and {"Torso_1", "Palm2L", "Middle2L"} <= set(lib["bones"])
     names = [a["name"] for a in lib["animations"]]
-    assert names == ["state:idle", "state:sit", "state:run", "state:walk", "idle->sit",
-                     "idle->run"]
+    assert names[:4] == ["state:idle", "state:sit", "state:run", "state:walk"]
+    assert sorted(names[4:]) == ["idle->run", "idle->sit", "sit->idle"]
     assert all(a["unbound"] == 0 and a["valid"] for a in lib["animations"] + single["animations"])
     graph = json.loads((clips / "graph.json").read_text())
     assert graph["skeleton"] == {"kind": "source", "file": "RobotExpressive.glb"}
@@ -246,8 +237,8 @@ def test_cmu_transition_is_bvh_on_the_cmu_hierarchy(cmu_run):
     mine, theirs = read_bvh(path), read_bvh(CMU)
     assert [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in mine.joints] == \
         [(j.name, j.parent, j.offset, j.channels, j.end_site) for j in theirs.joints]
-    free, kept = _round_trip(run, "a-b", on_rig, load_bvh_clip)
-    assert free < 1e-3 and kept < 1e-3
+    _round_trip(run, "a-b", on_rig, {"LeftUpperArm", "LeftLowerArm", "LeftHand",
+                                     "RightUpperArm", "RightLowerArm", "RightHand"})
 
 
 def test_cmu_transition_reads_in_bvhio(cmu_run):
@@ -359,8 +350,8 @@ samplers = ["sequential"]
 """
     (tmp_path / "m.toml").write_text(MANIFEST.format(name="variants") + states)
     run = build_run_dir(tmp_path / "m.toml", tmp_path / "run")
-    summary = export_variants(run)  # (12 samples: the second step finds no transition)
-    assert [v.name for v in summary.exported] == ["sigma.J=300"], summary.skipped
+    summary = export_variants(run)
+    assert [v.name for v in summary.exported] == ["sigma.J=300", "sigma.J=200"], summary.skipped
     files = [v.files["variant.glb"] for v in summary.exported]
     for path in files:
         assert file_skeleton(path).names == file_skeleton(ROBOT).names
