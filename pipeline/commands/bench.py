@@ -21,6 +21,8 @@ BENCHMARKS: dict[str, str] = {
     "moving": "one transition (out of a walk by default) optimized per seed in process: "
               "falls, end-pose error, sliding vs the crossfade",
     "end-profile": "where an exported run's end treatment adds jerk and foot sliding",
+    "character": "a character's own graph exported on its skeleton (manifests/robot-graph.toml): "
+                 "seams against the crossfade, round trip, glTF-Validator, three.js",
     "soak": "a graph interrupted at random moments (SIGINT/SIGKILL of the driver, SIGKILL of "
             "a worker), resumed each time: is the store the uninterrupted one's",
 }

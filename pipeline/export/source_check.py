@@ -67,21 +67,31 @@ def _state_clip(run_dir: Path, state: str, rig: str):
     return st, state_clip(st, rig)
 
 
-def _file_jump(run_dir: Path, state: str, rig: str, t: float, dt: float) -> float | None:
-    """The largest per-joint angle (rad) the state's file animation turns from t to t + dt
-    (s, clip time); None outside the clip."""
+def _file_rot(run_dir: Path, state: str, rig: str, times: np.ndarray) -> np.ndarray | None:
+    """(T, N, 4) the state's file animation's local rotations at clip ``times`` (s); a time
+    before the clip's start wraps to its end when the animation loops (its first and last
+    poses equal, as a cycle's or an idle's), else None."""
     from pipeline.export.on_source import file_offset
 
     st, clip = _state_clip(run_dir, state, rig)
-    if t < -1e-9 or t + dt > clip.duration + 1e-9:
-        return None
     path, anim = split_ref(st.clip)
-    pose = file_skeleton(path).local_pose(anim, np.array([t, t + dt]) + file_offset(clip))
-    return float(angles(pose.rot[0], pose.rot[1]).max())
+    skel = file_skeleton(path)
+
+    def rot(t):
+        return skel.local_pose(anim, np.asarray(t, float) + file_offset(clip)).rot
+
+    if np.all(times >= -1e-9):
+        return rot(times)
+    ends = rot([0.0, clip.duration])
+    if float(angles(ends[0], ends[1]).max()) > 1e-6:
+        return None
+    return rot(np.where(times < 0, times + clip.duration, times))
 
 
 def seam_jumps(run_dir: str | Path, name: str) -> SeamJumps:
-    """The seams of transition ``name``'s preview on the character (see the module doc)."""
+    """The seams of transition ``name``'s preview on the character (see the module doc): a
+    state left at its first frame is met from its last when its animation loops (the preview
+    shows nothing before it); a state entered at its last frame has nothing after it."""
     run_dir = Path(run_dir)
     meta = _sidecar(run_dir, name)
     fps, rig, n = float(meta["clip"]["fps"]), meta["clip"]["rig"], int(meta["clip"]["frames"])
@@ -89,14 +99,17 @@ def seam_jumps(run_dir: str | Path, name: str) -> SeamJumps:
     n_head = int(round(meta["preview"]["target_head_s"] * fps))
     path = run_dir / "clips" / name / f"preview.{meta['skeleton']['formats'][0]}"
     rot = file_skeleton(path).local_pose(None, np.arange(n_tail + n + n_head) / fps).rot
-    last = n_tail + n - 1
     src, tgt = meta["source"], meta["target"]
+    leave, enter = src["leave_time"], tgt["enter_time"]
+    before = _file_rot(run_dir, src["state"], rig, np.array([leave - 1 / fps, leave]))
+    first = rot[n_tail - 1] if n_tail else (before[0] if before is not None else None)
+    after = _file_rot(run_dir, tgt["state"], rig, np.array([enter, enter + 1 / fps]))
+    last = n_tail + n - 1
     return SeamJumps(
-        float(angles(rot[n_tail - 1], rot[n_tail]).max()) if n_tail else None,
+        float(angles(first, rot[n_tail]).max()) if first is not None else None,
         float(angles(rot[last], rot[last + 1]).max()) if n_head else None,
-        _file_jump(run_dir, src["state"], rig, src["leave_time"] - 1 / fps, 1 / fps)
-        if n_tail else None,
-        _file_jump(run_dir, tgt["state"], rig, tgt["enter_time"], 1 / fps) if n_head else None)
+        float(angles(before[0], before[1]).max()) if first is not None else None,
+        float(angles(after[0], after[1]).max()) if n_head else None)
 
 
 def carried(run_dir: str | Path, name: str, n_frames: int, fps: float) -> np.ndarray:
