@@ -1,6 +1,18 @@
-"""Shared pytest options: ``--runslow`` runs the tests marked ``@pytest.mark.slow``."""
+"""Shared pytest options (``--runslow`` runs the tests marked ``@pytest.mark.slow``) and
+fixtures.
+
+The glTF-Validator and the three.js loader check are Node libraries in ``tools/``. When one is
+not installed and ``npm`` is on PATH, its fixture (``validator``, ``three_loader``) installs it
+once per session (``npm ci``), so the README's test command runs those tests on a fresh clone.
+Without node or npm they skip with one line saying how to enable them; with
+``GLTF_VALIDATOR_REQUIRED=1`` (CI) they fail instead."""
 
 from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -186,3 +198,57 @@ def run_in_process(manifest_path, out):
                                      cluster_cpus=1))
     store.flush()
     return out
+
+
+# ------------------------------------------------------------------ Node tools
+NPM_TIMEOUT_S = 300  # s: a first install fetches under 1 MB; an offline npm gives up sooner
+
+
+def npm_ci(folder: Path) -> str:
+    """``npm ci`` in ``folder`` (lockfile versions); '' on success, else why not."""
+    npm = shutil.which("npm")
+    if npm is None:
+        return "npm is not on PATH"
+    cmd = [npm, "ci", "--prefix", str(folder), "--no-audit", "--no-fund",
+           "--prefer-offline", "--loglevel=error"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=NPM_TIMEOUT_S,
+                              check=False)
+    except subprocess.TimeoutExpired:
+        return f"`npm ci` timed out after {NPM_TIMEOUT_S} s"
+    if done.returncode != 0:
+        return f"`npm ci` failed: {' '.join(done.stderr.split())[-300:]}"
+    return ""
+
+
+def _node_tool(what: str, missing, folder: Path) -> None:
+    """Install a Node tool of ``tools/`` when it is missing and node is here (``npm ci``);
+    fail (``GLTF_VALIDATOR_REQUIRED=1``) or skip, saying why, when it still cannot run."""
+    reason = missing()
+    if reason and shutil.which("node") is not None:
+        reason = npm_ci(folder) or missing()
+    if reason and os.environ.get("GLTF_VALIDATOR_REQUIRED") == "1":
+        pytest.fail(f"{what} required (GLTF_VALIDATOR_REQUIRED=1) but {reason}")
+    if reason:
+        pytest.skip(f"{what} tests skipped ({reason}): install Node.js with npm and rerun, or "
+                    f"run `npm ci --prefix tools/{folder.name}`")
+
+
+@pytest.fixture(scope="session")
+def validator():
+    """Validate GLB files with the Khronos glTF-Validator (installed here when npm can);
+    returns ``check_gltf``, which gives the reports."""
+    from pipeline.export.validate import check_gltf, validator_dir, validator_missing
+
+    _node_tool("glTF-Validator", validator_missing, validator_dir())
+    return check_gltf
+
+
+@pytest.fixture(scope="session")
+def three_loader():
+    """Load GLB files with three.js GLTFLoader in Node (tools/three-check, installed here when
+    npm can); returns ``load_with_three``. Skips like the validator without Node and npm."""
+    from pipeline.export.threecheck import load_with_three, three_dir, three_missing
+
+    _node_tool("three.js loader check", three_missing, three_dir())
+    return load_with_three
