@@ -25,8 +25,9 @@ from pipeline.clips import load_clip
 from pipeline.clips.grounding import ground_offset
 from pipeline.clips.character import DEFAULT_SKELETON, SKELETONS, character_file, split_ref
 from pipeline.export.file_skeleton import LocalPose
+from pipeline.export.via import VIA_POSE
 from pipeline.export.source_skeleton import (
-    SourceFrame, StatePose, rig_angles, smooth_weight, source_frame, source_pose,
+    SourceFrame, StatePose, join_poses, rig_angles, smooth_weight, source_frame, source_pose,
 )
 
 
@@ -98,31 +99,76 @@ class SourceEncoder:
                 "mapped": {b: self.frame.skel.names[j] for b, j in self.frame.idx.items()}}
 
 
+@dataclass(frozen=True)
+class Leg:
+    """A stretch of a clip on the character: ``frames`` frames from ``source`` (running on from
+    ``leave``, s) into ``target`` (running up to ``enter``, s); states are anything with
+    ``clip`` and ``bone_map`` (a manifest state, a ``ClipState``)."""
+
+    source: object
+    leave: float
+    target: object
+    enter: float
+    frames: int
+
+
+def legs_of(source, target, n_frames: int, via: dict | None = None) -> list[Leg]:
+    """The legs of a transition clip of ``n_frames`` frames from state ``source`` (at its
+    ``at``) to ``target``: one, or two sharing the frame where a composite passes a still
+    state (``via``: {"clip", "at", "bone_map", "frame"}, ``pipeline.export.via``)."""
+    if not via:
+        return [Leg(source, source.at, target, target.at, n_frames)]
+    from pipeline.motion.spec import ClipState
+
+    still = ClipState(via["clip"], via["at"], tuple(tuple(p) for p in via["bone_map"]))
+    k = int(via["frame"])
+    return [Leg(source, source.at, still, still.at, k + 1),
+            Leg(still, still.at, target, target.at, n_frames - k)]
+
+
+def leg_poses(frame: SourceFrame, rig: str, legs: list[Leg], fps: float, *, n_tail: int = 0,
+              n_head: int = 0) -> tuple[StatePose, StatePose, np.ndarray]:
+    """Per frame, the source and target state poses and the weight ``w`` (``source_pose``)
+    of ``legs`` played one after the other (their shared frames once), after ``n_tail``
+    frames of the first source before its leave time (w = 0) and before ``n_head`` frames of
+    the last target after its enter time (w = 1)."""
+    pieces = []
+    if n_tail:
+        first = legs[0]
+        pieces.append((first.source, first.leave - (n_tail - np.arange(n_tail)) / fps,
+                       first.target, np.full(n_tail, first.enter - (first.frames - 1) / fps),
+                       np.zeros(n_tail)))
+    for i, leg in enumerate(legs):
+        k = np.arange(leg.frames)[1 if i else 0:] / fps
+        D = (leg.frames - 1) / fps
+        pieces.append((leg.source, leg.leave + k, leg.target, leg.enter - D + k,
+                       smooth_weight(leg.frames)[1 if i else 0:]))
+    if n_head:
+        last = legs[-1]
+        pieces.append((last.source, np.full(n_head, last.leave + (last.frames - 1) / fps),
+                       last.target, last.enter + (1 + np.arange(n_head)) / fps, np.ones(n_head)))
+    src = join_poses([state_pose(frame, a, rig, ta) for a, ta, _, _, _ in pieces])
+    tgt = join_poses([state_pose(frame, b, rig, tb) for _, _, b, tb, _ in pieces])
+    return src, tgt, np.concatenate([p[4] for p in pieces])
+
+
 def source_encoder(spec, clip, preview, segments: dict[str, float], *, names=("source", "target")
                    ) -> SourceEncoder:
-    """The poses of ``clip`` (the transition) and ``preview`` on the states' character."""
+    """The poses of ``clip`` (the transition) and ``preview`` on the states' character; a
+    composite through a still state (``VIA_POSE`` in the clip's notes) meets that state's own
+    pose where it passes it."""
     character_file([(names[0], spec.source.clip), (names[1], spec.target.clip)])
     frame = state_frame(spec.source, clip.rig)
-    fps, T, D = clip.fps, clip.n_frames, clip.duration
-    k = np.arange(T) / fps
-    w = smooth_weight(T)
-    leave, enter = spec.source.at, spec.target.at
-    poses = {"transition": source_pose(frame, clip.qpos, *_pair(frame, spec, clip.rig, leave + k,
-                                                                enter - D + k), w)}
-    n_tail = int(round(segments["source_tail_s"] * fps))
-    n_head = preview.n_frames - n_tail - T
-    src_t = np.concatenate([leave - (n_tail - np.arange(n_tail)) / fps, leave + k,
-                            np.full(n_head, leave + D)])
-    tgt_t = np.concatenate([np.full(n_tail, enter - D), enter - D + k,
-                            enter + (1 + np.arange(n_head)) / fps])
-    w_all = np.concatenate([np.zeros(n_tail), w, np.ones(n_head)])
-    poses["preview"] = source_pose(frame, preview.qpos, *_pair(frame, spec, clip.rig, src_t,
-                                                               tgt_t), w_all)
-    return SourceEncoder(frame, poses, fps, {"transition": clip.name, "preview": preview.name})
-
-
-def _pair(frame, spec, rig, src_t, tgt_t) -> tuple[StatePose, StatePose]:
-    return state_pose(frame, spec.source, rig, src_t), state_pose(frame, spec.target, rig, tgt_t)
+    legs = legs_of(spec.source, spec.target, clip.n_frames, clip.notes.get(VIA_POSE))
+    n_tail = int(round(segments["source_tail_s"] * clip.fps))
+    n_head = preview.n_frames - n_tail - clip.n_frames
+    poses = {"transition": source_pose(frame, clip.qpos, *leg_poses(frame, clip.rig, legs,
+                                                                    clip.fps)),
+             "preview": source_pose(frame, preview.qpos,
+                                    *leg_poses(frame, clip.rig, legs, clip.fps, n_tail=n_tail,
+                                               n_head=n_head))}
+    return SourceEncoder(frame, poses, clip.fps, {"transition": clip.name,
+                                                  "preview": preview.name})
 
 
 def library_base(states, rig: str, fps: float) -> tuple[dict, bytes, list, list]:

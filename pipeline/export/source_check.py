@@ -116,20 +116,22 @@ def carried(run_dir: str | Path, name: str, n_frames: int, fps: float) -> np.nda
     """(T, J) what the transition's file adds to its rig clip's hinge angles: the rig angles
     of the source's own pose (``source_skeleton.rig_angles``) less its clip's, running on from
     the leave time, blended into the target's, running up to the enter time, by the clip's
-    quintic smoothstep (``source_skeleton.carried_beyond``)."""
-    from pipeline.export.on_source import state_pose, state_frame
-    from pipeline.export.source_skeleton import carried_beyond, smooth_weight
+    quintic smoothstep (``source_skeleton.carried_beyond``); a composite through a still state
+    does so on each of its two legs (``on_source.legs_of``)."""
+    from pipeline.export.on_source import leg_poses, legs_of, state_frame
+    from pipeline.export.source_skeleton import carried_beyond
 
     run_dir = Path(run_dir)
     meta = _sidecar(run_dir, name)
     rig = meta["clip"]["rig"]
-    k = np.arange(n_frames) / fps
-    (src, _), (tgt, _) = (_state_clip(run_dir, meta[r]["state"], rig) for r in ("source",
-                                                                                 "target"))
+    src, tgt = (_state_clip(run_dir, meta[r]["state"], rig)[0] for r in ("source", "target"))
+    via = None
+    if meta.get("via"):
+        still = _state_clip(run_dir, meta["via"]["state"], rig)[0]
+        via = {"clip": still.clip, "at": still.at, "bone_map": still.bone_map,
+               "frame": meta["via"]["legs"][0]["frames"] - 1}
     frame = state_frame(src, rig)
-    return carried_beyond(state_pose(frame, src, rig, meta["source"]["leave_time"] + k),
-                          state_pose(frame, tgt, rig, meta["target"]["enter_time"] - k[-1] + k),
-                          smooth_weight(n_frames))[:, 7:]
+    return carried_beyond(*leg_poses(frame, rig, legs_of(src, tgt, n_frames, via), fps))[:, 7:]
 
 
 @dataclass(frozen=True)

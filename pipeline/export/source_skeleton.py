@@ -74,6 +74,16 @@ class StatePose:
     beyond: np.ndarray
 
 
+def join_poses(poses: list[StatePose]) -> StatePose:
+    """The state poses' frames one after the other (each field joined along the frames)."""
+    if len(poses) == 1:
+        return poses[0]
+    local = LocalPose(*(np.concatenate([getattr(p.local, f) for p in poses])
+                        for f in ("rot", "pos", "scale")))
+    return StatePose(local, *(np.concatenate([getattr(p, f) for p in poses])
+                              for f in ("qpos", "shift", "beyond")))
+
+
 def _descends(parents, j: int, ancestor: int) -> bool:
     j = parents[j]
     while j >= 0:

@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 
 VIA = "via"
+VIA_POSE = "via_pose"  # a composite clip's notes: {"clip", "at", "bone_map", "frame"} of S
 
 
 @dataclass(frozen=True)
@@ -61,9 +62,11 @@ class ViaClip:
 
     def describe(self, direct_verdict: str) -> dict:
         """The sidecar's ``via`` entry (``direct_verdict``: the one-step clip's verdict)."""
+        seam = int(self.clip.notes[VIA_POSE]["frame"])
+        frames = (seam + 1, self.clip.n_frames - seam)
         return {"state": self.state, "direct": direct_verdict,
                 "legs": [{"transition": g.transition, "run_id": str(g.row["run_id"]),
-                          "cut": g.cut} for g in self.legs]}
+                          "cut": g.cut, "frames": n} for g, n in zip(self.legs, frames)]}
 
 
 def compose(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, object]:
@@ -197,10 +200,16 @@ def build_via(run_dir: Path, name: str, problem, state: str, legs: tuple[Leg, Le
                                               fps=fps, end=end, cut=cut, again=g.cut)[-1]
     built = [cache[g.transition] for g in legs]
     frames, place = compose(built[0].clip.qpos, built[1].clip.qpos)
-    frames = smooth_seam(problem.rig.base_model(), frames, built[0].clip.n_frames - 1, fps=fps)
+    seam = built[0].clip.n_frames - 1
+    frames = smooth_seam(problem.rig.base_model(), frames, seam, fps=fps)
+    still = _spec(legs[0].row, specs).target  # S as the first leg's goal
     clip, clamped = clamp_to_limits(Clip(name, problem.rig.name, fps, frames, "simulation",
                                          {"end": built[0].clip.notes.get("end", end),
-                                          "fitness": None, VIA: state}))
+                                          "fitness": None, VIA: state,
+                                          VIA_POSE: {"clip": still.clip, "at": still.at,
+                                                     "bone_map": [list(p) for p in
+                                                                  still.bone_map],
+                                                     "frame": seam}}))
     for b in built:
         for joint, deg in b.clamped.items():
             clamped[joint] = max(clamped.get(joint, 0.0), deg)
@@ -219,7 +228,6 @@ def choose_via(run_dir: Path, metas: dict[str, dict], rows: dict[str, list[dict]
     metas: transition -> its sidecar as the export wrote it (at least ``source.state``,
     ``target.state``, ``verdict``, ``shipped``, ``run_id``, ``cut``); rows: transition -> its
     ok run rows; specs: run id -> spec (the row's ``spec_json`` otherwise)."""
-    from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
     from pipeline.quality.verdict import PHYSICS_BETTER
 
@@ -240,7 +248,7 @@ def choose_via(run_dir: Path, metas: dict[str, dict], rows: dict[str, list[dict]
         states = candidates(*pair[name], set(by_pair), supported, still)
         if row is None or not states:
             continue
-        problem = build_problem(specs.get(row["run_id"]) or spec_from_json(row["spec_json"]))
+        problem = build_problem(_spec(row, specs))
         best = None
         for s in states:
             legs = tuple(_leg(by_pair[p], metas, rows) for p in ((pair[name][0], s),
@@ -276,6 +284,13 @@ def ship_via(run_dir: Path, metas: dict[str, dict], rows: dict[str, list[dict]],
     return shipped
 
 
+def _spec(row: dict, specs: dict | None):
+    """The transition spec of a run row (``specs``: run id -> spec, else its ``spec_json``)."""
+    from pipeline.jobs import spec_from_json
+
+    return (specs or {}).get(row["run_id"]) or spec_from_json(row["spec_json"])
+
+
 def _row(rows: list[dict], run_id) -> dict | None:
     """The row of ``rows`` with ``run_id`` (None if none)."""
     return next((r for r in rows if r.get("run_id") == run_id), None)
@@ -292,14 +307,13 @@ def rebuild_via(run_dir: Path, row: dict, via: dict, *, fps: float, end: str, cu
                 ) -> object:
     """The ``Motion`` of an exported composite (its sidecar's ``via`` entry) for the report:
     its legs' runs read from the store by run id, rebuilt as the export built them."""
-    from pipeline.jobs import spec_from_json
     from pipeline.motion import build_problem
     from pipeline.store import load_runs
 
     runs = load_runs(run_dir)
     by_id = {r["run_id"]: r for r in (x.to_dict() for _, x in runs.iterrows())}
     legs = tuple(Leg(g["transition"], by_id[g["run_id"]], g["cut"]) for g in via["legs"])
-    problem = build_problem(spec_from_json(row["spec_json"]))
+    problem = build_problem(_spec(row, None))
     return build_via(run_dir, str(row.get("transition", "")), problem, via["state"], legs,
                      fps=fps, end=end, cut=cut).motion
 

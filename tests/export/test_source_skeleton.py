@@ -211,6 +211,27 @@ def test_no_seam_jumps_more_than_the_crossfade(request, fixture, names):
         assert (jumps.seam_out is None) == name.endswith("-sit"), (name, jumps)
 
 
+def test_a_composite_meets_the_still_states_own_pose_where_it_passes_it():
+    """A composite through a still state (walk -> idle -> sit, 10 frames passing Idle at
+    frame 3) is two legs on the character: into Idle's own pose (w = 1) at the shared frame,
+    then out of it, running on from its time."""
+    from pipeline.export.on_source import leg_poses, legs_of, state_frame
+    from pipeline.motion.spec import ClipState
+
+    walk, idle, sit = (ClipState(f"{ROBOT}#{a}", t) for a, t in
+                       (("Walking", 0.5), ("Idle", 1.0), ("Sitting", 0.4)))
+    legs = legs_of(walk, sit, 10, {"clip": idle.clip, "at": idle.at, "bone_map": [],
+                                   "frame": 3})
+    assert [(g.source, g.target, g.frames) for g in legs] == [(walk, idle, 4), (idle, sit, 7)]
+    frame = state_frame(walk, "humanoid30")
+    src, tgt, w = leg_poses(frame, "humanoid30", legs, 30.0)
+    assert src.qpos.shape[0] == tgt.qpos.shape[0] == len(w) == 10
+    own = file_skeleton(ROBOT).local_pose("Idle", np.array([1.0, 1.0 + 1 / 30]))
+    assert w[0] == 0.0 and w[3] == 1.0 and 0.0 < w[4] < 0.1 and w[-1] == 1.0
+    assert angles(tgt.local.rot[3], own.rot[0]).max() < 1e-12
+    assert angles(src.local.rot[4], own.rot[1]).max() < 1e-12
+
+
 def test_robot_library_carries_the_robot(robot_run, validator, three_loader):
     run, _ = robot_run
     clips = run / "clips"
