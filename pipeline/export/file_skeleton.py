@@ -167,7 +167,9 @@ def _bvh_pose(sk: FileSkeleton, times: np.ndarray) -> LocalPose:
 
     bvh = sk.source
     frames = bvh.frames
-    x = np.clip(times / bvh.frame_time, 0.0, len(frames) - 1)
+    # frames at the importer's key rate (``BvhFile.fps``: 1 / Frame Time, snapped to a whole
+    # rate when within 1e-4 of one, as ".0083333" is to 120 Hz), so a time means one pose
+    x = np.clip(times * bvh.fps, 0.0, len(frames) - 1)
     k0 = np.minimum(np.floor(x).astype(int), len(frames) - 1)
     k1 = np.minimum(k0 + 1, len(frames) - 1)
     u = x - k0

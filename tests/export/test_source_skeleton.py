@@ -122,11 +122,10 @@ def _beyond(ref: str, times: np.ndarray) -> np.ndarray:
     return angles - np.array([kept.sample(float(x))[7:] for x in t])
 
 
-@pytest.mark.parametrize("ref,atol", [(f"{ROBOT}#Running", 1e-12), (str(CMU), 2e-4)])
+@pytest.mark.parametrize("ref,atol", [(f"{ROBOT}#Running", 1e-12), (str(CMU), 1e-9)])
 def test_rig_angles_are_the_import_without_limits(ref, atol):
-    """At the file's own frames, ``rig_angles`` is the import without the rig's limits (the
-    BVH's Euler channels, read twice, agree to 2e-4 rad), which differs from the import with
-    them on the joints the limits clamp."""
+    """At the file's own frames, ``rig_angles`` is the import without the rig's limits, which
+    differs from the import with them on the joints the limits clamp."""
     from pipeline.clips import load_clip
 
     kept, free = load_clip(ref), load_clip(ref, limits=False)
