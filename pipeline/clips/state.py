@@ -39,6 +39,8 @@ class State:
         qpos, qvel = self.qpos.copy(), self.qvel.copy()
         qpos[:3] = (self.qpos[:3] - pivot) @ rot.T + pivot + shift
         qz = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        # mju_mulQuat, not place()'s quat_mul: the two round differently in the last bit, and
+        # every result made from a placed state (the golden files among them) would move
         mujoco.mju_mulQuat(qpos[3:7], qz, self.qpos[3:7].copy())
         # free-joint qvel: linear velocity in world, angular velocity in the root's local frame
         qvel[:3] = self.qvel[:3] @ rot.T
